@@ -1,2 +1,11 @@
 //! cellagg: aggregation of randomly migrating cells on a non-adhesive surface
 //! (Mukhopadhyay & De), with a faithful sweep engine and an event-driven engine.
+
+pub mod clusters;
+pub mod deposit;
+pub mod energy;
+pub mod lattice;
+pub mod params;
+pub mod rules;
+pub mod state;
+pub mod engine;

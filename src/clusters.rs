@@ -1,0 +1,511 @@
+//! Cells and clusters (MODEL.md M4): occupancy, membership, merging and the
+//! connectivity veto of M7.
+//!
+//! Cells have stable ids `0..n0`; `site_cell` maps a site to its cell and
+//! `cell_site` back. Cluster ids are the ids of the initial clusters: a merge
+//! keeps the id of its largest part and retires the others, and clusters
+//! never split, so no id is ever reused. `alive` lists the living cluster ids
+//! (an `IndexSet`: O(1) insert, remove and uniform pick by position).
+//!
+//! Costs: lookups O(1); a merge moves the cells of the smaller parts only;
+//! the connectivity veto decides most moves from the 8 sites around the
+//! moving cell in O(1) (a 256-entry table) and searches, from both sides at
+//! once, only when that local test cannot decide, so a search costs about the
+//! size of the smaller of the pieces it separates.
+
+use crate::lattice::{DIRS, Lattice, NO_SITE};
+use indexmap::IndexSet;
+use std::collections::VecDeque;
+
+/// Marker for "no cell" / "no cluster".
+pub const NONE: u32 = u32::MAX;
+
+/// The 8 sites around a cell in cyclic order (clockwise), as (dx, dy).
+const RING: [(i32, i32); 8] = [
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+];
+
+/// Number of Moore-connected groups formed by the occupied ring positions of
+/// an 8-bit mask (bit i = `RING[i]`), computed at compile time.
+const RING_GROUPS: [u8; 256] = ring_groups_table();
+
+const fn ring_groups_table() -> [u8; 256] {
+    let mut table = [0u8; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        // Union-find over 8 positions, adjacency = Chebyshev distance 1.
+        let mut parent = [0usize; 8];
+        let mut i = 0;
+        while i < 8 {
+            parent[i] = i;
+            i += 1;
+        }
+        let mut a = 0;
+        while a < 8 {
+            let mut b = a + 1;
+            while b < 8 {
+                let on = (mask >> a) & 1 == 1 && (mask >> b) & 1 == 1;
+                let dx = RING[a].0 - RING[b].0;
+                let dy = RING[a].1 - RING[b].1;
+                if on && dx * dx <= 1 && dy * dy <= 1 {
+                    let mut ra = a;
+                    while parent[ra] != ra {
+                        ra = parent[ra];
+                    }
+                    let mut rb = b;
+                    while parent[rb] != rb {
+                        rb = parent[rb];
+                    }
+                    parent[ra] = rb;
+                }
+                b += 1;
+            }
+            a += 1;
+        }
+        let mut groups = 0;
+        let mut i = 0;
+        while i < 8 {
+            if (mask >> i) & 1 == 1 && parent[i] == i {
+                groups += 1;
+            }
+            i += 1;
+        }
+        table[mask] = groups;
+        mask += 1;
+    }
+    table
+}
+
+/// Which merges a move caused.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Merge {
+    /// The id that survives (the largest part; the mover if nothing merged).
+    pub survivor: u32,
+    /// Ids retired by this merge, in the order they were absorbed.
+    pub absorbed: Vec<u32>,
+}
+
+/// Occupancy and cluster membership.
+#[derive(Clone, Debug)]
+pub struct Clusters {
+    site_cell: Vec<u32>,
+    cell_site: Vec<u32>,
+    cell_cluster: Vec<u32>,
+    members: Vec<Vec<u32>>,
+    alive: IndexSet<u32>,
+    // Scratch for the connectivity search.
+    mark: Vec<u32>,
+    stamp: u32,
+    queues: [VecDeque<u32>; 2],
+}
+
+impl Clusters {
+    /// Places cells at the given distinct sites (cell i at `sites[i]`) and
+    /// groups them into their Moore-connected components (M2, M4).
+    pub fn new(lattice: &Lattice, sites: &[u32]) -> Clusters {
+        let mut site_cell = vec![NONE; lattice.sites()];
+        for (i, &s) in sites.iter().enumerate() {
+            assert_eq!(site_cell[s as usize], NONE, "deposition sites must be distinct");
+            site_cell[s as usize] = i as u32;
+        }
+        let n = sites.len();
+        let mut c = Clusters {
+            site_cell,
+            cell_site: sites.to_vec(),
+            cell_cluster: vec![NONE; n],
+            members: Vec::new(),
+            alive: IndexSet::new(),
+            mark: vec![0; lattice.sites()],
+            stamp: 0,
+            queues: [VecDeque::new(), VecDeque::new()],
+        };
+        let mut stack = Vec::new();
+        for start in 0..n as u32 {
+            if c.cell_cluster[start as usize] != NONE {
+                continue;
+            }
+            let id = c.members.len() as u32;
+            let mut cells = vec![start];
+            c.cell_cluster[start as usize] = id;
+            stack.push(start);
+            while let Some(cell) = stack.pop() {
+                for &nb in lattice.moore_row(c.cell_site[cell as usize]) {
+                    if nb == NO_SITE {
+                        continue;
+                    }
+                    let other = c.site_cell[nb as usize];
+                    if other != NONE && c.cell_cluster[other as usize] == NONE {
+                        c.cell_cluster[other as usize] = id;
+                        cells.push(other);
+                        stack.push(other);
+                    }
+                }
+            }
+            c.members.push(cells);
+            c.alive.insert(id);
+        }
+        c
+    }
+
+    /// Number of cells.
+    #[inline]
+    pub fn cells(&self) -> usize {
+        self.cell_site.len()
+    }
+
+    /// Number of living clusters, N(t).
+    #[inline]
+    pub fn count(&self) -> usize {
+        self.alive.len()
+    }
+
+    /// Living cluster ids, in the order used for uniform picks.
+    #[inline]
+    pub fn alive(&self) -> &IndexSet<u32> {
+        &self.alive
+    }
+
+    /// Whether cluster `id` is alive.
+    #[inline]
+    pub fn is_alive(&self, id: u32) -> bool {
+        !self.members[id as usize].is_empty()
+    }
+
+    /// Total number of cluster ids ever used (alive or retired).
+    #[inline]
+    pub fn id_bound(&self) -> usize {
+        self.members.len()
+    }
+
+    /// Cell ids of cluster `id` (empty when retired).
+    #[inline]
+    pub fn members(&self, id: u32) -> &[u32] {
+        &self.members[id as usize]
+    }
+
+    /// Size of cluster `id`.
+    #[inline]
+    pub fn size(&self, id: u32) -> usize {
+        self.members[id as usize].len()
+    }
+
+    /// Site of a cell.
+    #[inline]
+    pub fn site_of(&self, cell: u32) -> u32 {
+        self.cell_site[cell as usize]
+    }
+
+    /// Cluster of a cell.
+    #[inline]
+    pub fn cluster_of(&self, cell: u32) -> u32 {
+        self.cell_cluster[cell as usize]
+    }
+
+    /// Cell at a site, if any.
+    #[inline]
+    pub fn cell_at(&self, s: u32) -> Option<u32> {
+        let c = self.site_cell[s as usize];
+        (c != NONE).then_some(c)
+    }
+
+    /// Cluster at a site, or [`NONE`].
+    #[inline]
+    pub fn cluster_at(&self, s: u32) -> u32 {
+        match self.site_cell[s as usize] {
+            NONE => NONE,
+            c => self.cell_cluster[c as usize],
+        }
+    }
+
+    /// All cell sites, by cell id.
+    pub fn cell_sites(&self) -> &[u32] {
+        &self.cell_site
+    }
+
+    /// Takes `cell` off its site (the site becomes empty).
+    #[inline]
+    pub fn lift(&mut self, cell: u32) {
+        let s = self.cell_site[cell as usize];
+        self.site_cell[s as usize] = NONE;
+    }
+
+    /// Puts a lifted `cell` on the empty site `s`.
+    #[inline]
+    pub fn put(&mut self, cell: u32, s: u32) {
+        debug_assert_eq!(self.site_cell[s as usize], NONE);
+        self.site_cell[s as usize] = cell;
+        self.cell_site[cell as usize] = s;
+    }
+
+    /// Merges `id` with every other cluster touching one of `sites` (sites of
+    /// `id`'s cells that just moved), M4. All parts go into the largest one.
+    pub fn merge_touching(&mut self, lattice: &Lattice, id: u32, sites: &[u32]) -> Merge {
+        let mut parts: Vec<u32> = Vec::new();
+        for &s in sites {
+            for &nb in lattice.moore_row(s) {
+                if nb == NO_SITE {
+                    continue;
+                }
+                let other = self.cluster_at(nb);
+                if other != NONE && other != id && !parts.contains(&other) {
+                    parts.push(other);
+                }
+            }
+        }
+        if parts.is_empty() {
+            return Merge {
+                survivor: id,
+                absorbed: parts,
+            };
+        }
+        parts.push(id);
+        // The largest part survives; ties go to the smallest id.
+        let survivor = *parts
+            .iter()
+            .max_by(|&&a, &&b| self.size(a).cmp(&self.size(b)).then(b.cmp(&a)))
+            .expect("non-empty");
+        parts.retain(|&p| p != survivor);
+        for &p in &parts {
+            let moved = std::mem::take(&mut self.members[p as usize]);
+            for &cell in &moved {
+                self.cell_cluster[cell as usize] = survivor;
+            }
+            self.members[survivor as usize].extend_from_slice(&moved);
+            self.alive.swap_remove(&p);
+        }
+        Merge {
+            survivor,
+            absorbed: parts,
+        }
+    }
+
+    /// The connectivity veto of M7: whether the cells of cluster `id` stay
+    /// one Moore-connected set when its cell at `from` moves to the empty
+    /// neighbouring site `to`.
+    pub fn stays_connected(&mut self, lattice: &Lattice, id: u32, from: u32, to: u32) -> bool {
+        // Local test: the cluster's cells around `from`, plus `to` (which is
+        // one of those 8 sites), form a single group without `from`.
+        let mut mask = 0u32;
+        let mut reps = [NO_SITE; 8];
+        for (i, &(dx, dy)) in RING.iter().enumerate() {
+            if let Some(q) = lattice.offset(from, dx, dy)
+                && (q == to || self.cluster_at(q) == id)
+            {
+                mask |= 1 << i;
+                reps[i] = q;
+            }
+        }
+        if RING_GROUPS[mask as usize] <= 1 {
+            return true;
+        }
+        // One representative per local group.
+        let mut groups: Vec<u32> = Vec::with_capacity(4);
+        let mut seen = 0u32;
+        for i in 0..8 {
+            if mask & (1 << i) == 0 || seen & (1 << i) != 0 {
+                continue;
+            }
+            groups.push(reps[i]);
+            // Flood the ring group of i.
+            let mut todo = 1u32 << i;
+            while todo != 0 {
+                let j = todo.trailing_zeros() as usize;
+                todo &= todo - 1;
+                seen |= 1 << j;
+                for k in 0..8 {
+                    let (dx, dy) = (RING[j].0 - RING[k].0, RING[j].1 - RING[k].1);
+                    if mask & (1 << k) != 0 && seen & (1 << k) == 0 && dx.abs() <= 1 && dy.abs() <= 1
+                    {
+                        seen |= 1 << k;
+                        todo |= 1 << k;
+                    }
+                }
+            }
+        }
+        groups[1..]
+            .iter()
+            .all(|&g| self.linked(lattice, id, from, to, groups[0], g))
+    }
+
+    /// Whether sites `a` and `b` are joined inside cluster `id` after its
+    /// cell moved from `from` to `to`. Two searches grow in turn from both
+    /// ends; the first to run out proves a split, so the cost is about the
+    /// smaller piece.
+    fn linked(&mut self, lattice: &Lattice, id: u32, from: u32, to: u32, a: u32, b: u32) -> bool {
+        if self.stamp >= u32::MAX - 2 {
+            self.mark.fill(0);
+            self.stamp = 0;
+        }
+        let marks = [self.stamp + 1, self.stamp + 2];
+        self.stamp += 2;
+        for q in &mut self.queues {
+            q.clear();
+        }
+        self.mark[a as usize] = marks[0];
+        self.mark[b as usize] = marks[1];
+        self.queues[0].push_back(a);
+        self.queues[1].push_back(b);
+        loop {
+            for side in 0..2 {
+                let Some(x) = self.queues[side].pop_front() else {
+                    return false;
+                };
+                for d in 0..DIRS.len() {
+                    let Some(y) = lattice.neighbour(x, d) else {
+                        continue;
+                    };
+                    let inside = y == to || (y != from && self.cluster_at(y) == id);
+                    if !inside {
+                        continue;
+                    }
+                    let m = self.mark[y as usize];
+                    if m == marks[1 - side] {
+                        return true;
+                    }
+                    if m != marks[side] {
+                        self.mark[y as usize] = marks[side];
+                        self.queues[side].push_back(y);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Moore-connected components of a set of sites, by brute force (tests and
+/// invariant checks). Returns a component label per input site.
+pub fn brute_components(lattice: &Lattice, sites: &[u32]) -> Vec<usize> {
+    let n = sites.len();
+    let mut label = vec![usize::MAX; n];
+    let mut next = 0;
+    for i in 0..n {
+        if label[i] != usize::MAX {
+            continue;
+        }
+        label[i] = next;
+        let mut stack = vec![i];
+        while let Some(j) = stack.pop() {
+            for k in 0..n {
+                if label[k] == usize::MAX && lattice.touching(sites[j], sites[k]) {
+                    label[k] = next;
+                    stack.push(k);
+                }
+            }
+        }
+        next += 1;
+    }
+    label
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Boundary;
+    use proptest::prelude::*;
+
+    #[test]
+    fn ring_table_counts_groups() {
+        assert_eq!(RING_GROUPS[0], 0);
+        assert_eq!(RING_GROUPS[0xff], 1);
+        // Opposite edge midpoints (0,-1) and (0,1): two groups.
+        assert_eq!(RING_GROUPS[(1 << 1) | (1 << 5)], 2);
+        // Adjacent edge midpoints (0,-1), (1,0) touch diagonally: one group.
+        assert_eq!(RING_GROUPS[(1 << 1) | (1 << 3)], 1);
+        // Four corners: four groups.
+        assert_eq!(RING_GROUPS[0b0101_0101], 4);
+    }
+
+    fn brute_connected_after(lattice: &Lattice, cells: &[u32], from: u32, to: u32) -> bool {
+        let moved: Vec<u32> = cells.iter().map(|&s| if s == from { to } else { s }).collect();
+        brute_components(lattice, &moved).iter().all(|&c| c == 0)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+        /// The veto against a brute-force component count on random shapes.
+        #[test]
+        fn veto_matches_brute_force(
+            seed_cells in proptest::collection::vec((0i32..9, 0i32..9), 2..30),
+            pick in 0usize..1000,
+            dir in 0usize..8,
+            walls in any::<bool>(),
+        ) {
+            let boundary = if walls { Boundary::Walls } else { Boundary::Periodic };
+            let lattice = Lattice::new(9, boundary);
+            let mut sites: Vec<u32> = seed_cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
+            sites.sort();
+            sites.dedup();
+            // Keep the component of the first cell so it is one cluster.
+            let labels = brute_components(&lattice, &sites);
+            let cluster: Vec<u32> = sites.iter().zip(&labels).filter(|(_, l)| **l == labels[0]).map(|(s, _)| *s).collect();
+            prop_assume!(cluster.len() >= 2);
+            let mut c = Clusters::new(&lattice, &cluster);
+            prop_assert_eq!(c.count(), 1);
+            let from = cluster[pick % cluster.len()];
+            let Some(to) = lattice.neighbour(from, dir) else { return Ok(()) };
+            prop_assume!(c.cell_at(to).is_none());
+            let fast = c.stays_connected(&lattice, 0, from, to);
+            prop_assert_eq!(fast, brute_connected_after(&lattice, &cluster, from, to));
+        }
+    }
+
+    #[test]
+    fn veto_forbids_splitting_an_l_shape_and_a_ring() {
+        let lat = Lattice::new(12, Boundary::Periodic);
+        let at = |cells: &[(i32, i32)]| -> Vec<u32> { cells.iter().map(|&(x, y)| lat.site(x, y)).collect() };
+        // Straight chain: a middle cell stepping aside still touches both
+        // of its neighbours diagonally.
+        let mut c = Clusters::new(&lat, &at(&[(2, 5), (3, 5), (4, 5), (5, 5), (6, 5)]));
+        assert!(c.stays_connected(&lat, 0, lat.site(4, 5), lat.site(4, 4)));
+        // L-shape (2,2),(2,3),(2,4),(3,4),(4,4).
+        let mut c = Clusters::new(&lat, &at(&[(2, 2), (2, 3), (2, 4), (3, 4), (4, 4)]));
+        // The arm cell (2,3) to (3,2) leaves {(2,2),(3,2)} apart from
+        // {(2,4),(3,4),(4,4)}: vetoed (the local test sees two groups and
+        // the search proves the split).
+        assert!(!c.stays_connected(&lat, 0, lat.site(2, 3), lat.site(3, 2)));
+        // The corner (2,4) to (1,5) would touch no cell of the cluster.
+        assert!(!c.stays_connected(&lat, 0, lat.site(2, 4), lat.site(1, 5)));
+        // (2,3) to (1,3) still touches (2,2) and (2,4): allowed.
+        assert!(c.stays_connected(&lat, 0, lat.site(2, 3), lat.site(1, 3)));
+        // A ring of side 4 (12 cells around a 2x2 hole).
+        let mut ring = Vec::new();
+        for x in 0..4 {
+            for y in 0..4 {
+                if x == 0 || y == 0 || x == 3 || y == 3 {
+                    ring.push((2 + x, 2 + y));
+                }
+            }
+        }
+        let mut c = Clusters::new(&lat, &at(&ring));
+        // A corner stepping outward breaks off: vetoed.
+        assert!(!c.stays_connected(&lat, 0, lat.site(2, 2), lat.site(1, 1)));
+        // A side cell stepping outward keeps touching both neighbours.
+        assert!(c.stays_connected(&lat, 0, lat.site(3, 2), lat.site(3, 1)));
+        // A side cell stepping into the hole: still joined.
+        assert!(c.stays_connected(&lat, 0, lat.site(3, 2), lat.site(3, 3)));
+    }
+
+    #[test]
+    fn merge_keeps_the_largest_and_moves_the_smaller() {
+        let lat = Lattice::new(12, Boundary::Periodic);
+        let sites = [lat.site(1, 1), lat.site(2, 1), lat.site(3, 1), lat.site(6, 6)];
+        let mut c = Clusters::new(&lat, &sites);
+        assert_eq!(c.count(), 2);
+        let small = c.cluster_of(3);
+        c.lift(3);
+        c.put(3, lat.site(4, 2));
+        let m = c.merge_touching(&lat, small, &[lat.site(4, 2)]);
+        assert_eq!(m.survivor, c.cluster_of(0));
+        assert_eq!(m.absorbed, vec![small]);
+        assert_eq!(c.count(), 1);
+        assert_eq!(c.size(m.survivor), 4);
+        assert!(!c.is_alive(small));
+    }
+}

@@ -1,0 +1,232 @@
+//! The binding energy of MODEL.md M3, kept as an incremental field.
+//!
+//! For every site `x` the field stores `count[x][k]`: how many cells lie in
+//! neighbour class k (k = 0, 1, 2 for eps1, eps2, eps3) of `x`, the cell at
+//! `x` itself excluded. A cell at `x` then has energy
+//! `E(x) = -(eps1*n1 + eps2*n2 + eps3*n3)` read in O(1), and the dE of a
+//! rolling move (M7) is an O(1) lookup too. Counts are integers, so the field
+//! never drifts. The total pair energy is kept as integer pair counts per
+//! class (`pairs[k]`), so `total()` is exact as well.
+//!
+//! Sign convention: energies are negative for bound cells; dE = En - E0 and a
+//! move with dE <= 0 is always accepted.
+//!
+//! Cost: adding or removing one cell touches the kernel's sites: 48 for
+//! `rings`, 12 for `shells`.
+
+use crate::lattice::Lattice;
+use crate::params::{Boundary, Neighbourhood};
+
+/// Neighbour class of a displacement, or `None` beyond the third class.
+pub fn class_of(neighbourhood: Neighbourhood, dx: i32, dy: i32) -> Option<usize> {
+    let (ax, ay) = (dx.abs(), dy.abs());
+    match neighbourhood {
+        Neighbourhood::Rings => match ax.max(ay) {
+            1..=3 => Some(ax.max(ay) as usize - 1),
+            _ => None,
+        },
+        Neighbourhood::Shells => match (ax.min(ay), ax.max(ay)) {
+            (0, 1) => Some(0),
+            (1, 1) => Some(1),
+            (0, 2) => Some(2),
+            _ => None,
+        },
+    }
+}
+
+/// The incremental energy field (see the module docs).
+#[derive(Clone, Debug)]
+pub struct EnergyField {
+    eps: [f64; 3],
+    neighbourhood: Neighbourhood,
+    /// (dx, dy, class) of every kernel site.
+    kernel: Vec<(i32, i32, u8)>,
+    counts: Vec<[u8; 3]>,
+    pairs: [u64; 3],
+}
+
+impl EnergyField {
+    /// An empty field for the lattice.
+    pub fn new(lattice: &Lattice, neighbourhood: Neighbourhood, eps: [f64; 3]) -> EnergyField {
+        let mut kernel = Vec::new();
+        for dy in -3..=3 {
+            for dx in -3..=3 {
+                if let Some(k) = class_of(neighbourhood, dx, dy) {
+                    kernel.push((dx, dy, k as u8));
+                }
+            }
+        }
+        EnergyField {
+            eps,
+            neighbourhood,
+            kernel,
+            counts: vec![[0; 3]; lattice.sites()],
+            pairs: [0; 3],
+        }
+    }
+    /// Records a cell arriving at the (empty) site `s`.
+    pub fn add(&mut self, lattice: &Lattice, s: u32) {
+        let c = self.counts[s as usize];
+        for k in 0..3 {
+            self.pairs[k] += c[k] as u64;
+        }
+        for_kernel(&self.kernel, lattice, s, |site, k| self.counts[site][k] += 1);
+    }
+
+    /// Records the cell at `s` leaving it.
+    pub fn remove(&mut self, lattice: &Lattice, s: u32) {
+        for_kernel(&self.kernel, lattice, s, |site, k| self.counts[site][k] -= 1);
+        let c = self.counts[s as usize];
+        for k in 0..3 {
+            self.pairs[k] -= c[k] as u64;
+        }
+    }
+
+    /// Energy E(x) of a cell at `s` (the cell itself not counted).
+    #[inline]
+    pub fn site_energy(&self, s: u32) -> f64 {
+        let c = self.counts[s as usize];
+        -(self.eps[0] * c[0] as f64 + self.eps[1] * c[1] as f64 + self.eps[2] * c[2] as f64)
+    }
+
+    /// dE = En - E0 of moving the cell at `a` to its empty Moore neighbour
+    /// `s`, with `a` counted empty for En (M7). O(1).
+    #[inline]
+    pub fn roll_de(&self, lattice: &Lattice, a: u32, s: u32) -> f64 {
+        let (dx, dy) = lattice.delta(a, s);
+        let own = class_of(self.neighbourhood, dx, dy);
+        let (ca, cs) = (self.counts[a as usize], self.counts[s as usize]);
+        let mut de = 0.0;
+        for k in 0..3 {
+            let at_s = cs[k] as i32 - (own == Some(k)) as i32;
+            de += self.eps[k] * (ca[k] as i32 - at_s) as f64;
+        }
+        de
+    }
+
+    /// Total pair energy -sum_k eps_k * pairs_k. O(1).
+    pub fn total(&self) -> f64 {
+        -(0..3).map(|k| self.eps[k] * self.pairs[k] as f64).sum::<f64>()
+    }
+
+    /// Number of cell pairs in each neighbour class.
+    pub fn pairs(&self) -> [u64; 3] {
+        self.pairs
+    }
+
+    /// The per-site class counts (for invariant checks).
+    pub fn counts(&self) -> &[[u8; 3]] {
+        &self.counts
+    }
+
+    /// The field rebuilt from scratch from the occupied sites.
+    pub fn rebuilt(&self, lattice: &Lattice, occupied: impl IntoIterator<Item = u32>) -> EnergyField {
+        let mut fresh = EnergyField::new(lattice, self.neighbourhood, self.eps);
+        for s in occupied {
+            fresh.add(lattice, s);
+        }
+        fresh
+    }
+}
+
+/// Calls `f(site, class)` for every kernel site around `s` that exists.
+#[inline]
+fn for_kernel(kernel: &[(i32, i32, u8)], lattice: &Lattice, s: u32, mut f: impl FnMut(usize, usize)) {
+    let l = lattice.side() as i32;
+    let (x, y) = lattice.xy(s);
+    let periodic = lattice.boundary() == Boundary::Periodic;
+    for &(dx, dy, k) in kernel {
+        let (mut nx, mut ny) = (x + dx, y + dy);
+        if periodic {
+            if nx < 0 {
+                nx += l
+            } else if nx >= l {
+                nx -= l
+            }
+            if ny < 0 {
+                ny += l
+            } else if ny >= l {
+                ny -= l
+            }
+        } else if nx < 0 || ny < 0 || nx >= l || ny >= l {
+            continue;
+        }
+        f((ny * l + nx) as usize, k as usize);
+    }
+}
+
+/// Total pair energy by brute force over all unordered cell pairs (tests and
+/// invariant checks; O(n^2)).
+pub fn brute_total_energy(
+    lattice: &Lattice,
+    neighbourhood: Neighbourhood,
+    eps: [f64; 3],
+    occupied: &[u32],
+) -> f64 {
+    let mut pairs = [0u64; 3];
+    for (i, &a) in occupied.iter().enumerate() {
+        for &b in &occupied[i + 1..] {
+            let (dx, dy) = lattice.delta(a, b);
+            if let Some(k) = class_of(neighbourhood, dx, dy) {
+                pairs[k] += 1;
+            }
+        }
+    }
+    -(0..3).map(|k| eps[k] * pairs[k] as f64).sum::<f64>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn kernel_sizes_match_m3() {
+        let lat = Lattice::new(9, Boundary::Periodic);
+        let rings = EnergyField::new(&lat, Neighbourhood::Rings, [1.0; 3]);
+        let shells = EnergyField::new(&lat, Neighbourhood::Shells, [1.0; 3]);
+        let by_class = |f: &EnergyField| {
+            let mut c = [0; 3];
+            f.kernel.iter().for_each(|&(_, _, k)| c[k as usize] += 1);
+            c
+        };
+        assert_eq!(by_class(&rings), [8, 16, 24]);
+        assert_eq!(by_class(&shells), [4, 4, 4]);
+    }
+
+    #[test]
+    fn roll_de_equals_change_of_brute_force_pair_energy() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
+            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
+                let lat = Lattice::new(8, boundary);
+                let eps = [3.0, 2.0, 0.5];
+                for _ in 0..200 {
+                    let mut occ: Vec<u32> = (0..64).filter(|_| rng.random_bool(0.3)).collect();
+                    if occ.is_empty() {
+                        continue;
+                    }
+                    let mut field = EnergyField::new(&lat, nb, eps);
+                    occ.iter().for_each(|&s| field.add(&lat, s));
+                    let i = rng.random_range(0..occ.len());
+                    let a = occ[i];
+                    let empty: Vec<u32> = (0..8)
+                        .filter_map(|d| lat.neighbour(a, d))
+                        .filter(|s| !occ.contains(s))
+                        .collect();
+                    let Some(&s) = empty.first() else { continue };
+                    let before = brute_total_energy(&lat, nb, eps, &occ);
+                    assert_eq!(field.total(), before);
+                    let de = field.roll_de(&lat, a, s);
+                    occ[i] = s;
+                    let after = brute_total_energy(&lat, nb, eps, &occ);
+                    assert!((after - before - de).abs() < 1e-9, "{nb:?} {boundary:?}");
+                    field.remove(&lat, a);
+                    field.add(&lat, s);
+                    assert_eq!(field.total(), after);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,249 @@
+//! The event-driven engine (MODEL.md M8): per-cluster rates, Gillespie
+//! selection, continuous time in sweeps.
+//!
+//! Every cluster carries a Poisson clock of rate 1 per sweep, and only ticks
+//! that are not certainly "stay put" are simulated: cluster k fires at rate
+//! a(n_k) = p_move + p_roll ([`crate::rules::Physics::rate`]). The
+//! [`Catalogue`] groups clusters by size (all clusters of one size share one
+//! rate), an `IndexSet` per size class giving O(1) insert, remove and uniform
+//! pick; the class is chosen by a linear pass over the non-empty classes,
+//! O(number of distinct sizes), which stays small (at most about sqrt(2 n0)).
+//! Waiting times are exponential with the total rate R. The chosen cluster
+//! acts through [`crate::rules`], conditioned on not staying put.
+//!
+//! Only merges change sizes, so an event without a merge costs no catalogue
+//! update at all.
+//!
+//! Sampling: the pending next event is kept between calls to
+//! [`Engine::advance`], so stopping at a sample time (or at t_max) and
+//! continuing gives exactly the uninterrupted trajectory. With R = 0 the
+//! clock jumps to the requested time.
+
+use super::{Engine, EngineKind, OnAction, Reached, SimRng};
+use crate::rules::{Action, Physics, perform};
+use crate::state::State;
+use indexmap::IndexMap;
+use indexmap::IndexSet;
+use rand::RngExt;
+use rand_distr::Exp1;
+use std::ops::ControlFlow;
+
+/// Deliberately wrong selection or clock, for positive controls only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KmcVariant {
+    /// M8 as written.
+    #[default]
+    Faithful,
+    /// Control: deterministic waiting time 1/R instead of Exp(R).
+    FixedWaitingTime,
+    /// Control: clusters picked with probability proportional to n*a(n).
+    SizeBiasedPick,
+}
+
+/// One size class: every cluster of size `n` with a(n) > 0.
+#[derive(Clone, Debug)]
+struct Class {
+    rate: f64,
+    members: IndexSet<u32>,
+}
+
+/// The rate catalogue: clusters grouped by size. Knows no physics beyond the
+/// rate function it is given.
+#[derive(Clone, Debug, Default)]
+pub struct Catalogue {
+    classes: IndexMap<usize, Class>,
+    /// Size under which each cluster id is filed (0 = not filed).
+    filed: Vec<usize>,
+}
+
+impl Catalogue {
+    /// Files every living cluster with a positive rate.
+    pub fn build(state: &State) -> Catalogue {
+        let mut cat = Catalogue {
+            classes: IndexMap::new(),
+            filed: vec![0; state.clusters.id_bound()],
+        };
+        for &id in state.clusters.alive() {
+            cat.update(&state.physics, id, state.clusters.size(id));
+        }
+        cat
+    }
+
+    /// Files cluster `id` under size `n` (0 = remove it).
+    pub fn update(&mut self, physics: &Physics, id: u32, n: usize) {
+        let old = self.filed[id as usize];
+        if old == n {
+            return;
+        }
+        if old != 0 {
+            let class = self.classes.get_mut(&old).expect("filed class exists");
+            class.members.swap_remove(&id);
+            if class.members.is_empty() {
+                self.classes.swap_remove(&old);
+            }
+        }
+        let rate = if n == 0 { 0.0 } else { physics.rate(n) };
+        if rate > 0.0 {
+            self.classes
+                .entry(n)
+                .or_insert_with(|| Class {
+                    rate,
+                    members: IndexSet::new(),
+                })
+                .members
+                .insert(id);
+            self.filed[id as usize] = n;
+        } else {
+            self.filed[id as usize] = 0;
+        }
+    }
+
+    /// Total rate R = sum over filed clusters of a(n), per sweep.
+    pub fn total_rate(&self) -> f64 {
+        self.classes.values().map(|c| c.rate * c.members.len() as f64).sum()
+    }
+
+    /// Picks a cluster with probability a(n_k)/R (or, for the
+    /// size-biased control, n_k a(n_k) / sum). `None` when R = 0.
+    fn pick(&self, rng: &mut SimRng, size_biased: bool) -> Option<u32> {
+        let weight = |n: usize, c: &Class| {
+            let w = c.rate * c.members.len() as f64;
+            if size_biased { w * n as f64 } else { w }
+        };
+        let total: f64 = self.classes.iter().map(|(&n, c)| weight(n, c)).sum();
+        if total <= 0.0 {
+            return None;
+        }
+        let mut u = rng.random::<f64>() * total;
+        let mut chosen = None;
+        for (&n, c) in &self.classes {
+            chosen = Some(c);
+            let w = weight(n, c);
+            if u < w {
+                break;
+            }
+            u -= w;
+        }
+        let members = &chosen?.members;
+        members.get_index(rng.random_range(0..members.len())).copied()
+    }
+
+    /// The filed size of each cluster id (0 = not filed), for checks.
+    pub fn filed(&self) -> &[usize] {
+        &self.filed
+    }
+}
+
+/// Event-driven engine state: the catalogue, the clock and the pending
+/// next event.
+#[derive(Clone, Debug)]
+pub struct Kmc {
+    catalogue: Catalogue,
+    time: f64,
+    /// Absolute time of the next event, once drawn (infinite when R = 0).
+    next_event: Option<f64>,
+    variant: KmcVariant,
+}
+
+impl Kmc {
+    /// An engine for `state` at `time`; the first waiting time is drawn on
+    /// the first call to `advance`.
+    pub fn new(state: &State, time: f64) -> Kmc {
+        Kmc {
+            catalogue: Catalogue::build(state),
+            time,
+            next_event: None,
+            variant: KmcVariant::Faithful,
+        }
+    }
+
+    /// Like [`Kmc::new`], with a pending next event carried over (exact
+    /// continuation from a checkpoint).
+    pub fn with_pending(state: &State, time: f64, next_event: Option<f64>) -> Kmc {
+        Kmc {
+            next_event,
+            ..Kmc::new(state, time)
+        }
+    }
+
+    /// Replaces selection or clock by a deliberately wrong variant.
+    pub fn set_variant(&mut self, variant: KmcVariant) {
+        self.variant = variant;
+    }
+
+    /// The pending next event time, if drawn.
+    pub fn next_event(&self) -> Option<f64> {
+        self.next_event
+    }
+
+    /// The rate catalogue (read-only).
+    pub fn catalogue(&self) -> &Catalogue {
+        &self.catalogue
+    }
+
+    /// Waiting time to the next event with total rate `r`, in sweeps.
+    fn waiting_time(&self, r: f64, rng: &mut SimRng) -> f64 {
+        if r <= 0.0 {
+            return f64::INFINITY;
+        }
+        let units = match self.variant {
+            KmcVariant::FixedWaitingTime => 1.0 / r,
+            _ => rng.sample::<f64, _>(Exp1) / r,
+        };
+        units * super::SWEEPS_PER_TIME_UNIT
+    }
+
+    /// Performs one event at the current time (the cluster is picked
+    /// by rate); `None` when the total rate is zero.
+    pub fn step(&mut self, state: &mut State, rng: &mut SimRng) -> Option<Action> {
+        let id = self
+            .catalogue
+            .pick(rng, self.variant == KmcVariant::SizeBiasedPick)?;
+        let n = state.clusters.size(id);
+        let decision = state.physics.decide_event(n, rng);
+        let action = perform(state, id, None, decision, rng);
+        for &gone in &action.merge.absorbed {
+            self.catalogue.update(&state.physics, gone, 0);
+        }
+        let survivor = action.merge.survivor;
+        self.catalogue
+            .update(&state.physics, survivor, state.clusters.size(survivor));
+        Some(action)
+    }
+}
+
+impl Engine for Kmc {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Kmc
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+        loop {
+            let next = match self.next_event {
+                Some(t) => t,
+                None => {
+                    let t = self.time + self.waiting_time(self.catalogue.total_rate(), rng);
+                    self.next_event = Some(t);
+                    t
+                }
+            };
+            if next > until {
+                self.time = self.time.max(until);
+                return Reached::Target;
+            }
+            self.time = next;
+            self.next_event = None;
+            let Some(action) = self.step(state, rng) else {
+                continue;
+            };
+            if on_action(state, &action) == ControlFlow::Break(()) {
+                return Reached::Stopped;
+            }
+        }
+    }
+}

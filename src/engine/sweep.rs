@@ -1,0 +1,136 @@
+//! The faithful sweep engine (MODEL.md M5): the paper's algorithm, step by
+//! step, with the three visiting orders.
+//!
+//! Cost of one sweep: `cells` shuffles all n0 cells (O(n0)) and lets each
+//! cluster act once; `clusters` shuffles the N clusters (O(N)); `random`
+//! makes about N attempts. Each action is one call into [`crate::rules`].
+//! When no cluster can change any more (zero total rate) the engine jumps to
+//! the requested time instead of drawing stay-puts forever.
+
+use super::{Engine, EngineKind, OnAction, Reached, SimRng, is_absorbing};
+use crate::params::Order;
+use crate::rules::{Decision, perform};
+use crate::state::State;
+use rand::RngExt;
+use std::ops::ControlFlow;
+
+/// Sweep engine state: the clock and reusable buffers.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    order: Order,
+    time: f64,
+    /// Sweep stamp per cluster id: equal to `stamp` once it acted.
+    acted: Vec<u64>,
+    stamp: u64,
+    perm: Vec<u32>,
+}
+
+impl Sweep {
+    /// A sweep engine for `state`, starting at `time` (an integer except
+    /// for the `random` order).
+    pub fn new(state: &State, time: f64) -> Sweep {
+        Sweep {
+            order: state.params.order,
+            time,
+            acted: vec![0; state.clusters.id_bound()],
+            stamp: 0,
+            perm: Vec::new(),
+        }
+    }
+
+    /// Shuffles `self.perm` uniformly (Fisher-Yates).
+    fn shuffle(&mut self, rng: &mut SimRng) {
+        for i in (1..self.perm.len()).rev() {
+            let j = rng.random_range(0..=i);
+            self.perm.swap(i, j);
+        }
+    }
+
+    /// One sweep in `cells` or `clusters` order. Returns false when the
+    /// callback asked to stop (the sweep is still completed).
+    fn sweep(&mut self, state: &mut State, rng: &mut SimRng, on_action: &mut OnAction<'_>) -> bool {
+        self.stamp += 1;
+        let mut go_on = true;
+        self.perm.clear();
+        let by_cells = self.order == Order::Cells;
+        if by_cells {
+            self.perm.extend(0..state.clusters.cells() as u32);
+        } else {
+            self.perm.extend(state.clusters.alive().iter().copied());
+        }
+        self.shuffle(rng);
+        for i in 0..self.perm.len() {
+            let (id, chosen) = if by_cells {
+                let cell = self.perm[i];
+                (state.clusters.cluster_of(cell), Some(cell))
+            } else {
+                let id = self.perm[i];
+                if !state.clusters.is_alive(id) {
+                    continue;
+                }
+                (id, None)
+            };
+            if self.acted[id as usize] == self.stamp {
+                continue;
+            }
+            self.acted[id as usize] = self.stamp;
+            let decision = state.physics.decide_sweep(state.clusters.size(id), rng);
+            let action = perform(state, id, chosen, decision, rng);
+            // A merged cluster counts as acted: one of its parts just did.
+            self.acted[action.merge.survivor as usize] = self.stamp;
+            go_on &= on_action(state, &action).is_continue();
+        }
+        go_on
+    }
+
+    /// Random sequential attempts until the clock reaches `until` or the
+    /// callback asks to stop.
+    fn random(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+        while self.time < until {
+            let alive = state.clusters.alive();
+            let n_clusters = alive.len();
+            let id = *alive.get_index(rng.random_range(0..n_clusters)).expect("index in range");
+            let decision = state.physics.decide_sweep(state.clusters.size(id), rng);
+            let action = perform(state, id, None, decision, rng);
+            self.time += 1.0 / n_clusters as f64;
+            if decision != Decision::Stay && on_action(state, &action) == ControlFlow::Break(()) {
+                return Reached::Stopped;
+            }
+            if action.changed() && is_absorbing(state) {
+                self.time = until;
+            }
+        }
+        Reached::Target
+    }
+}
+
+impl Engine for Sweep {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Sweep
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+        if is_absorbing(state) {
+            self.time = self.time.max(until);
+            return Reached::Target;
+        }
+        if self.order == Order::Random {
+            return self.random(state, rng, until, on_action);
+        }
+        while self.time < until {
+            let go_on = self.sweep(state, rng, on_action);
+            self.time += 1.0;
+            if !go_on {
+                return Reached::Stopped;
+            }
+            if is_absorbing(state) {
+                self.time = self.time.max(until);
+            }
+        }
+        Reached::Target
+    }
+}

@@ -1,0 +1,337 @@
+//! Parameters of the model (MODEL.md's parameter table), their validation, and
+//! how they are read: defaults, then a TOML file, then `--set key=value`.
+//!
+//! Everything is parsed once here into typed values; the core never matches on
+//! a string. A value outside its valid range is an error that names the
+//! parameter, the value and the range: nothing is clamped.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Meaning of "1st/2nd/3rd neighbours" in the energy (MODEL.md M3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Neighbourhood {
+    /// Chebyshev distance 1, 2, 3 (8, 16, 24 sites).
+    Rings,
+    /// Euclidean distance 1, sqrt(2), 2 (4, 4, 4 sites).
+    Shells,
+}
+
+/// Lattice edges (MODEL.md M1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Boundary {
+    /// A torus.
+    Periodic,
+    /// Sites outside the lattice do not exist.
+    Walls,
+}
+
+/// Initial placement (MODEL.md M2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Deposition {
+    /// n0 distinct sites uniformly at random; touching cells are bound.
+    Uniform,
+    /// Sequential placement rejecting sites that touch a placed cell.
+    NonTouching,
+}
+
+/// Visiting order inside a sweep (MODEL.md M5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Order {
+    /// Cells in random order; a cluster acts at its first examined cell.
+    Cells,
+    /// Clusters present at the sweep's start, in random order.
+    Clusters,
+    /// Random sequential updates with replacement (the jump chain of M8).
+    Random,
+}
+
+/// Critical size n_c: clusters with n >= n_c never translate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CriticalSize {
+    /// A finite n_c >= 1.
+    Finite(u64),
+    /// No critical size: every cluster may translate.
+    Infinite,
+}
+
+impl CriticalSize {
+    /// Whether a cluster of `n` cells may translate.
+    #[inline]
+    pub fn allows(self, n: usize) -> bool {
+        match self {
+            CriticalSize::Finite(nc) => (n as u64) < nc,
+            CriticalSize::Infinite => true,
+        }
+    }
+}
+
+impl fmt::Display for CriticalSize {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CriticalSize::Finite(n) => write!(f, "{n}"),
+            CriticalSize::Infinite => write!(f, "inf"),
+        }
+    }
+}
+
+impl Serialize for CriticalSize {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            CriticalSize::Finite(n) => s.serialize_u64(*n),
+            CriticalSize::Infinite => s.serialize_str("inf"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for CriticalSize {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Int(i64),
+            Str(String),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Int(n) if n >= 1 => Ok(CriticalSize::Finite(n as u64)),
+            Raw::Int(n) => Err(serde::de::Error::custom(format!(
+                "n_c = {n} is invalid: must be an integer >= 1 or \"inf\""
+            ))),
+            Raw::Str(s) if s == "inf" => Ok(CriticalSize::Infinite),
+            Raw::Str(s) => Err(serde::de::Error::custom(format!(
+                "n_c = {s:?} is invalid: must be an integer >= 1 or \"inf\""
+            ))),
+        }
+    }
+}
+
+/// Every parameter of MODEL.md's table, validated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Lattice side (L >= 7).
+    #[serde(rename = "L")]
+    pub l: usize,
+    /// Cells deposited (1 <= n0 <= L*L).
+    pub n0: usize,
+    /// Motility constant in P_m(n) = mu/n (0 <= mu <= 1).
+    pub mu: f64,
+    /// Rolling coefficient in P_r(n) = beta*n (beta >= 0).
+    pub beta: f64,
+    /// Critical size.
+    pub n_c: CriticalSize,
+    /// Binding weights (eps1, eps2, eps3), finite.
+    pub eps: [f64; 3],
+    /// Energy neighbourhood (M3).
+    pub neighbourhood: Neighbourhood,
+    /// Lattice edges (M1).
+    pub boundary: Boundary,
+    /// Initial placement (M2).
+    pub deposition: Deposition,
+    /// Visiting order of the sweep engine (M5).
+    pub order: Order,
+    /// RNG seed.
+    pub seed: u64,
+    /// Simulated time in sweeps (> 0).
+    pub t_max: u64,
+    /// Smallest cluster used in fractal-dimension fits (M9, >= 2).
+    pub n_min: usize,
+}
+
+impl Default for Params {
+    /// The paper's Fig. 3 run.
+    fn default() -> Self {
+        Params {
+            l: 200,
+            n0: 2000,
+            mu: 1.0,
+            beta: 0.05,
+            n_c: CriticalSize::Finite(10),
+            eps: [3.0, 2.0, 1.0],
+            neighbourhood: Neighbourhood::Rings,
+            boundary: Boundary::Periodic,
+            deposition: Deposition::Uniform,
+            order: Order::Cells,
+            seed: 1,
+            t_max: 4000,
+            n_min: 10,
+        }
+    }
+}
+
+/// Why a parameter set was refused.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ParamError {
+    /// A value outside its valid range.
+    #[error("{name} = {value} is out of range: {valid}")]
+    OutOfRange {
+        /// Parameter name as in MODEL.md.
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// The valid range, in words.
+        valid: String,
+    },
+    /// The TOML text (file or `--set`) could not be read as parameters.
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// Where the text came from (a file path or `--set k=v`).
+        source_name: String,
+        /// The parser's message (names unknown keys and bad types).
+        message: String,
+    },
+    /// A `--set` argument without `=`.
+    #[error("--set {0:?}: expected key=value")]
+    SetSyntax(String),
+}
+
+fn out_of_range(name: &'static str, value: impl fmt::Display, valid: impl Into<String>) -> ParamError {
+    ParamError::OutOfRange {
+        name,
+        value: value.to_string(),
+        valid: valid.into(),
+    }
+}
+
+impl Params {
+    /// Checks every range of MODEL.md's table.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.l < 7 {
+            return Err(out_of_range("L", self.l, "L >= 7"));
+        }
+        let sites = self
+            .l
+            .checked_mul(self.l)
+            .filter(|&s| s <= u32::MAX as usize / 2)
+            .ok_or_else(|| out_of_range("L", self.l, "L*L must fit in 31 bits (L <= 46340)"))?;
+        if self.n0 < 1 {
+            return Err(out_of_range("n0", self.n0, "n0 >= 1"));
+        }
+        if self.n0 > sites {
+            return Err(ParamError::OutOfRange {
+                name: "n0",
+                value: self.n0.to_string(),
+                valid: format!("n0 <= L*L = {sites} (exceeds L*L)"),
+            });
+        }
+        if !(0.0..=1.0).contains(&self.mu) {
+            return Err(out_of_range("mu", self.mu, "0 <= mu <= 1"));
+        }
+        if !(self.beta >= 0.0 && self.beta.is_finite()) {
+            return Err(out_of_range("beta", self.beta, "beta >= 0 and finite"));
+        }
+        for (i, e) in self.eps.iter().enumerate() {
+            if !e.is_finite() {
+                return Err(out_of_range(
+                    ["eps[1]", "eps[2]", "eps[3]"][i],
+                    e,
+                    "finite",
+                ));
+            }
+        }
+        if self.t_max == 0 {
+            return Err(out_of_range("t_max", self.t_max, "t_max > 0"));
+        }
+        if self.n_min < 2 {
+            return Err(out_of_range("n_min", self.n_min, "n_min >= 2"));
+        }
+        Ok(())
+    }
+
+    /// Builds parameters from an optional TOML text and `--set key=value`
+    /// overrides (later wins), then validates them.
+    ///
+    /// `--set` values are TOML values; a bare word such as `walls` is taken
+    /// as a string, so `--set boundary=walls` works without quotes.
+    pub fn from_sources(
+        file: Option<(&str, &str)>,
+        sets: &[String],
+    ) -> Result<Params, ParamError> {
+        let mut table = toml::Table::new();
+        if let Some((name, text)) = file {
+            table = text.parse::<toml::Table>().map_err(|e| ParamError::Parse {
+                source_name: name.to_string(),
+                message: e.to_string(),
+            })?;
+        }
+        for set in sets {
+            let (key, value) = set
+                .split_once('=')
+                .ok_or_else(|| ParamError::SetSyntax(set.clone()))?;
+            let key = key.trim();
+            let value = value.trim();
+            let parsed = format!("v = {value}")
+                .parse::<toml::Table>()
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(value.to_string()));
+            table.insert(key.to_string(), parsed);
+        }
+        let params: Params =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| ParamError::Parse {
+                    source_name: match file {
+                        Some((name, _)) if sets.is_empty() => name.to_string(),
+                        Some((name, _)) => format!("{name} with --set"),
+                        None => "--set".to_string(),
+                    },
+                    message: e.message().to_string(),
+                })?;
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Number of lattice sites, L*L.
+    pub fn sites(&self) -> usize {
+        self.l * self.l
+    }
+
+    /// Area density n0 / L^2.
+    pub fn density(&self) -> f64 {
+        self.n0 as f64 / self.sites() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_fig3_run_and_valid() {
+        let p = Params::default();
+        p.validate().unwrap();
+        assert_eq!((p.l, p.n0, p.t_max), (200, 2000, 4000));
+        assert_eq!(p.eps, [3.0, 2.0, 1.0]);
+    }
+
+    #[test]
+    fn set_overrides_file_and_bare_words_are_strings() {
+        let p = Params::from_sources(
+            Some(("f.toml", "L = 50\nn0 = 100\nboundary = \"periodic\"")),
+            &["boundary=walls".into(), "n0=10".into(), "n_c=inf".into()],
+        )
+        .unwrap();
+        assert_eq!(p.l, 50);
+        assert_eq!(p.n0, 10);
+        assert_eq!(p.boundary, Boundary::Walls);
+        assert_eq!(p.n_c, CriticalSize::Infinite);
+    }
+
+    #[test]
+    fn errors_name_parameter_value_and_range() {
+        let e = Params::from_sources(None, &["n0=50000".into()]).unwrap_err();
+        assert_eq!(e.to_string(), "n0 = 50000 is out of range: n0 <= L*L = 40000 (exceeds L*L)");
+        let e = Params::from_sources(None, &["mu=1.5".into()]).unwrap_err();
+        assert!(e.to_string().contains("mu = 1.5"), "{e}");
+        let e = Params::from_sources(None, &["colour=3".into()]).unwrap_err();
+        assert!(e.to_string().contains("colour"), "{e}");
+        let e = Params::from_sources(None, &["n_c=0".into()]).unwrap_err();
+        assert!(e.to_string().contains("n_c = 0"), "{e}");
+        assert!(Params::from_sources(None, &["L".into()]).is_err());
+    }
+}
