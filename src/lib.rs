@@ -4,8 +4,9 @@
 pub mod clusters;
 pub mod deposit;
 pub mod energy;
+pub mod engine;
 pub mod lattice;
+pub mod observe;
 pub mod params;
 pub mod rules;
 pub mod state;
-pub mod engine;
