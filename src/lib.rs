@@ -10,3 +10,5 @@ pub mod observe;
 pub mod params;
 pub mod rules;
 pub mod state;
+pub mod schedule;
+pub mod driver;

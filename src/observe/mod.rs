@@ -13,3 +13,4 @@
 //! size n and never allocates O(L^2) scratch space (see the submodules).
 
 pub mod geometry;
+pub mod series;

@@ -1,0 +1,198 @@
+//! The driver owns the time loop: it advances the engine from stop to stop
+//! (sample times, progress ticks), calls the observers at sample times, checks
+//! invariants when asked and honours a stop request. Engines only advance the
+//! state to a requested time.
+//!
+//! Advancing to an intermediate time never changes a trajectory: the sweep
+//! engine stops between sweeps and the event-driven engine keeps its pending
+//! event, so progress ticks and samples are free of side effects.
+
+use crate::engine::{AnyEngine, Engine, EngineKind, Reached, SimRng};
+use crate::params::Params;
+use crate::rules::Action;
+use crate::state::{InvariantError, State, StateError};
+use rand::SeedableRng;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A state, its random stream and the engine that advances it.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The system.
+    pub state: State,
+    /// The one random stream of this trajectory.
+    pub rng: SimRng,
+    /// The engine.
+    pub engine: AnyEngine,
+}
+
+/// The random stream of replica `replica` of `seed`: Xoshiro256++ seeded
+/// from `seed`, advanced by `replica` calls of `jump()` (2^128 steps each),
+/// so replicas never overlap.
+pub fn replica_stream(seed: u64, replica: u64) -> SimRng {
+    let mut rng = SimRng::seed_from_u64(seed);
+    for _ in 0..replica {
+        rng.jump();
+    }
+    rng
+}
+
+impl Simulation {
+    /// Deposits a fresh system (replica 0 of `params.seed`) at t = 0.
+    pub fn new(params: &Params, kind: EngineKind) -> Result<Simulation, StateError> {
+        Simulation::replica(params, kind, 0)
+    }
+
+    /// Replica `k` of `params.seed`: the k-th jump of the seed's stream.
+    pub fn replica(params: &Params, kind: EngineKind, k: u64) -> Result<Simulation, StateError> {
+        let mut rng = replica_stream(params.seed, k);
+        let state = State::new(params, &mut rng)?;
+        let engine = AnyEngine::new(kind, &state, 0.0);
+        Ok(Simulation { state, rng, engine })
+    }
+
+    /// Current time in sweeps.
+    pub fn time(&self) -> f64 {
+        self.engine.time()
+    }
+
+    /// Hands the state over to a fresh engine of `kind` at the current time.
+    /// The event-driven engine's pending event is dropped: by the memoryless
+    /// clocks of M8 the continuation has the same law.
+    pub fn switch_engine(&mut self, kind: EngineKind) {
+        if kind != self.engine.kind() {
+            self.engine = AnyEngine::new(kind, &self.state, self.time());
+        }
+    }
+
+    /// Advances to `until` with a per-action callback.
+    pub fn advance_with(
+        &mut self,
+        until: f64,
+        on_action: &mut dyn FnMut(&State, &Action) -> ControlFlow<()>,
+    ) -> Reached {
+        self.engine.advance(&mut self.state, &mut self.rng, until, on_action)
+    }
+
+    /// Advances to `until`.
+    pub fn advance(&mut self, until: f64) {
+        self.advance_with(until, &mut |_, _| ControlFlow::Continue(()));
+    }
+}
+
+/// Something that records the state at sample times.
+pub trait Observer {
+    /// Called once per sample time, with the state after the last action at
+    /// or before `t`.
+    fn observe(&mut self, t: u64, sim: &Simulation) -> std::io::Result<()>;
+}
+
+/// How [`run`] behaves besides sampling.
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Recompute the whole state every K simulated actions.
+    pub check_invariants: Option<u64>,
+    /// Set (by a signal handler) to stop at the next safe point.
+    pub stop: Option<&'a AtomicBool>,
+    /// Progress reporting, called with the current time after each stop.
+    pub progress: Option<&'a dyn Fn(f64)>,
+    /// Number of intermediate stops between samples for progress reports
+    /// (time-based; 0 = only at samples).
+    pub progress_ticks: u64,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RunEnd {
+    /// Every sample time was reached.
+    Finished,
+    /// A stop was requested; the simulation is at a safe point at this time.
+    Interrupted(f64),
+}
+
+/// Errors of [`run`].
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// `--check-invariants` found a mismatch.
+    #[error("after action {action} at t = {time} sweeps: {error}")]
+    Invariant {
+        /// Index of the action (1-based) after which it was found.
+        action: u64,
+        /// Time in sweeps.
+        time: f64,
+        /// What differed.
+        error: InvariantError,
+    },
+    /// An observer failed to write.
+    #[error("writing output: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// Runs `sim` through the sample times `times` (sorted). Samples at or before
+/// the current time are skipped, except that a sample at exactly the current
+/// time is taken when `sample_now` is set (a fresh run's t = 0).
+pub fn run(
+    sim: &mut Simulation,
+    times: &[u64],
+    sample_now: bool,
+    observers: &mut [&mut dyn Observer],
+    opts: &RunOptions<'_>,
+) -> Result<RunEnd, RunError> {
+    let start = sim.time();
+    let t_end = times.last().copied().unwrap_or(0) as f64;
+    let tick = if opts.progress_ticks > 0 {
+        ((t_end - start) / opts.progress_ticks as f64).max(1.0).floor()
+    } else {
+        f64::INFINITY
+    };
+    let mut actions: u64 = 0;
+    let mut failure: Option<RunError> = None;
+    for &t in times {
+        let tf = t as f64;
+        if tf < start || (tf == start && !sample_now) {
+            continue;
+        }
+        while sim.time() < tf {
+            // tick >= 1, so the next stop lies strictly ahead.
+            let stop_at = (sim.time() + tick).floor().min(tf);
+            let reached = sim.advance_with(stop_at, &mut |state, _| {
+                actions += 1;
+                if let Some(k) = opts.check_invariants
+                    && actions % k == 0
+                    && let Err(error) = state.check_invariants()
+                {
+                    failure = Some(RunError::Invariant {
+                        action: actions,
+                        time: f64::NAN,
+                        error,
+                    });
+                    return ControlFlow::Break(());
+                }
+                match opts.stop {
+                    Some(flag) if flag.load(Ordering::Relaxed) => ControlFlow::Break(()),
+                    _ => ControlFlow::Continue(()),
+                }
+            });
+            if let Some(mut e) = failure.take() {
+                if let RunError::Invariant { time, .. } = &mut e {
+                    *time = sim.time();
+                }
+                return Err(e);
+            }
+            if let Some(p) = opts.progress {
+                p(sim.time());
+            }
+            let stop_requested = reached == Reached::Stopped || opts.stop.is_some_and(|f| f.load(Ordering::Relaxed));
+            if stop_requested && sim.time() < tf {
+                return Ok(RunEnd::Interrupted(sim.time()));
+            }
+        }
+        for obs in observers.iter_mut() {
+            obs.observe(t, sim)?;
+        }
+        if opts.stop.is_some_and(|f| f.load(Ordering::Relaxed)) && tf < t_end {
+            return Ok(RunEnd::Interrupted(sim.time()));
+        }
+    }
+    Ok(RunEnd::Finished)
+}
