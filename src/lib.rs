@@ -3,12 +3,13 @@
 
 pub mod clusters;
 pub mod deposit;
+pub mod driver;
 pub mod energy;
 pub mod engine;
+pub mod fit;
 pub mod lattice;
 pub mod observe;
 pub mod params;
 pub mod rules;
-pub mod state;
 pub mod schedule;
-pub mod driver;
+pub mod state;
