@@ -13,3 +13,4 @@ pub mod params;
 pub mod rules;
 pub mod schedule;
 pub mod state;
+pub mod output;

@@ -1,0 +1,34 @@
+//! Subcommands of the `cellagg` binary (INTERFACE.md). Each one parses its
+//! arguments into library types and calls the library.
+
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Aggregation of randomly migrating cells on a non-adhesive surface
+/// (Mukhopadhyay & De cellular automaton).
+#[derive(Parser, Debug)]
+#[command(name = "cellagg", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one trajectory.
+    Run(run::RunArgs),
+}
+
+/// An error caused by the user's input (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// Runs the chosen subcommand.
+pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run(args) => run::run(args),
+    }
+}

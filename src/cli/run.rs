@@ -1,0 +1,155 @@
+//! `cellagg run`: one trajectory.
+
+use super::UsageError;
+use anyhow::Context;
+use cellagg::driver::{self, RunEnd, RunOptions, Simulation};
+use cellagg::engine::{Engine, EngineKind};
+use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
+use cellagg::params::Params;
+use cellagg::schedule::SampleSpec;
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Parameters shared by `run` and `ensemble`.
+#[derive(Args, Debug, Clone)]
+pub struct ParamArgs {
+    /// TOML file with parameters (MODEL.md names; unknown keys are errors).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override one parameter, e.g. `--set beta=0.005` (repeatable; wins
+    /// over the file).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// RNG seed (wins over --set and the file).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulated time in sweeps (wins over --set and the file).
+    #[arg(long = "t-max", value_name = "SWEEPS")]
+    pub t_max: Option<u64>,
+}
+
+impl ParamArgs {
+    /// Resolves defaults, file, `--set` and flags into validated parameters.
+    pub fn resolve(&self) -> anyhow::Result<Params> {
+        let text = match &self.config {
+            Some(path) => Some(
+                std::fs::read_to_string(path)
+                    .map_err(|e| UsageError(format!("cannot read --config {}: {e}", path.display())))?,
+            ),
+            None => None,
+        };
+        let name = self.config.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let mut sets = self.sets.clone();
+        if let Some(seed) = self.seed {
+            sets.push(format!("seed={seed}"));
+        }
+        if let Some(t) = self.t_max {
+            sets.push(format!("t_max={t}"));
+        }
+        Ok(Params::from_sources(text.as_deref().map(|t| (name.as_str(), t)), &sets)?)
+    }
+}
+
+/// Options of one trajectory's output.
+#[derive(Args, Debug, Clone)]
+pub struct OutputArgs {
+    /// Sample times: `log:K` (K per decade) or `lin:K` (every K sweeps).
+    #[arg(long, default_value = "log:20", value_parser = parse_samples)]
+    pub samples: SampleSpec,
+    /// Recompute the whole state from scratch every K actions and stop at
+    /// the first mismatch.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub check_invariants: Option<u64>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_samples(s: &str) -> Result<SampleSpec, String> {
+    s.parse().map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
+}
+
+/// Arguments of `cellagg run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Engine: `kmc` (event-driven, default) or `sweep` (the paper's).
+    #[arg(long, value_enum, default_value_t = EngineKind::Kmc)]
+    pub engine: EngineKind,
+    #[command(flatten)]
+    pub params: ParamArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+}
+
+/// A progress bar on stderr when it is a terminal, hidden otherwise.
+pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} sweeps ({eta} left) {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let params = args.params.resolve()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
+    let started = Instant::now();
+    let mut sim = Simulation::new(&params, args.engine)?;
+    let times = args.output.samples.times(params.t_max);
+    let mut info = RunInfo {
+        version: VERSION.to_string(),
+        git_commit: git_commit().map(str::to_string),
+        engine: args.engine,
+        seed: params.seed,
+        params: params.clone(),
+        samples: args.output.samples.to_string(),
+        status: "running".into(),
+        time: 0.0,
+        wall_seconds: 0.0,
+        counters: sim.state.counters,
+        notes: Vec::new(),
+    };
+    write_run_info(&args.out, &info)?;
+    let mut series = TimeseriesObserver::open(&args.out, false)
+        .with_context(|| format!("cannot write {}", args.out.join("timeseries.csv").display()))?;
+    let bar = progress_bar(params.t_max, args.output.quiet);
+    let progress = |t: f64| bar.set_position(t as u64);
+    let opts = RunOptions {
+        check_invariants: args.output.check_invariants,
+        stop: None,
+        progress: Some(&progress),
+        progress_ticks: 200,
+    };
+    let end = driver::run(&mut sim, &times, true, &mut [&mut series], &opts)?;
+    bar.finish_and_clear();
+    info.status = match end {
+        RunEnd::Finished => "finished".into(),
+        RunEnd::Interrupted(_) => "interrupted".into(),
+    };
+    info.time = sim.engine.time();
+    info.wall_seconds = started.elapsed().as_secs_f64();
+    info.counters = sim.state.counters;
+    write_run_info(&args.out, &info)?;
+    eprintln!(
+        "{} engine: t = {} sweeps, {} clusters, largest {}, {:.3} s -> {}",
+        args.engine,
+        info.time,
+        sim.state.clusters.count(),
+        sim.state.largest(),
+        info.wall_seconds,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
