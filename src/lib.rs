@@ -6,6 +6,7 @@ pub mod deposit;
 pub mod driver;
 pub mod energy;
 pub mod engine;
+pub mod ensemble;
 pub mod fit;
 pub mod io;
 pub mod lattice;
