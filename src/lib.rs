@@ -16,3 +16,4 @@ pub mod params;
 pub mod rules;
 pub mod schedule;
 pub mod state;
+pub mod stats;
