@@ -48,3 +48,4 @@ pub mod rules;
 pub mod schedule;
 pub mod state;
 pub mod stats;
+pub mod validate;

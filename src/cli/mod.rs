@@ -1,6 +1,7 @@
 //! Subcommands of the `cellagg` binary (INTERFACE.md). Each one parses its
 //! arguments into library types and calls the library.
 
+mod compare;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -19,6 +20,8 @@ pub struct Cli {
 enum Command {
     /// Run one trajectory.
     Run(run::RunArgs),
+    /// Statistical comparison of the two engines: the validation suite.
+    Compare(compare::CompareArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -30,5 +33,6 @@ pub struct UsageError(pub String);
 pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run(args),
+        Command::Compare(args) => compare::run(args),
     }
 }
