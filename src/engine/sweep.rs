@@ -92,7 +92,7 @@ impl Sweep {
             let id = *alive.get_index(rng.random_range(0..n_clusters)).expect("index in range");
             let decision = state.physics.decide_sweep(state.clusters.size(id), rng);
             let action = perform(state, id, None, decision, rng);
-            self.time += 1.0 / n_clusters as f64;
+            self.time = snap(self.time + 1.0 / n_clusters as f64);
             if decision != Decision::Stay && on_action(state, &action) == ControlFlow::Break(()) {
                 return Reached::Stopped;
             }
@@ -102,6 +102,18 @@ impl Sweep {
         }
         Reached::Target
     }
+}
+
+/// Rounding of the `random` order's clock: a float sum of N terms 1/N lands
+/// a few ulps off the integer (below it for about half of all N), which
+/// would give an extra attempt before the sweep ends. A time within `SNAP`
+/// of an integer is taken to be that integer, where exact arithmetic would
+/// land; the rounding accumulated over one sweep stays far below `SNAP`.
+const SNAP: f64 = 1e-9;
+
+fn snap(t: f64) -> f64 {
+    let r = t.round();
+    if (t - r).abs() < SNAP { r } else { t }
 }
 
 impl Engine for Sweep {
@@ -132,5 +144,28 @@ impl Engine for Sweep {
             }
         }
         Reached::Target
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::Simulation;
+    use crate::params::Params;
+
+    /// N clusters that never merge within the sweep: exactly N attempts per
+    /// sweep, for an N whose float sum of 1/N falls short of 1 (29).
+    #[test]
+    fn random_order_makes_exactly_n_attempts_per_sweep() {
+        assert!((0..29).map(|_| 1.0 / 29.0).sum::<f64>() < 1.0);
+        let sets = ["L=400", "n0=29", "order=random", "deposition=non-touching"].map(String::from);
+        let params = Params::from_sources(None, &sets).unwrap();
+        let mut sim = Simulation::new(&params, EngineKind::Sweep).unwrap();
+        for sweep in 1..=3u64 {
+            sim.advance(sweep as f64);
+            assert_eq!(sim.time(), sweep as f64);
+            assert_eq!(sim.state.counters.merges, 0, "precondition: no merge");
+            assert_eq!(sim.state.counters.actions, 29 * sweep);
+        }
     }
 }
