@@ -112,7 +112,10 @@ impl Clusters {
     pub fn new(lattice: &Lattice, sites: &[u32]) -> Clusters {
         let mut site_cell = vec![NONE; lattice.sites()];
         for (i, &s) in sites.iter().enumerate() {
-            assert_eq!(site_cell[s as usize], NONE, "deposition sites must be distinct");
+            assert_eq!(
+                site_cell[s as usize], NONE,
+                "deposition sites must be distinct"
+            );
             site_cell[s as usize] = i as u32;
         }
         let n = sites.len();
@@ -321,7 +324,10 @@ impl Clusters {
                 seen |= 1 << j;
                 for k in 0..8 {
                     let (dx, dy) = (RING[j].0 - RING[k].0, RING[j].1 - RING[k].1);
-                    if mask & (1 << k) != 0 && seen & (1 << k) == 0 && dx.abs() <= 1 && dy.abs() <= 1
+                    if mask & (1 << k) != 0
+                        && seen & (1 << k) == 0
+                        && dx.abs() <= 1
+                        && dy.abs() <= 1
                     {
                         seen |= 1 << k;
                         todo |= 1 << k;
@@ -423,7 +429,10 @@ mod tests {
     }
 
     fn brute_connected_after(lattice: &Lattice, cells: &[u32], from: u32, to: u32) -> bool {
-        let moved: Vec<u32> = cells.iter().map(|&s| if s == from { to } else { s }).collect();
+        let moved: Vec<u32> = cells
+            .iter()
+            .map(|&s| if s == from { to } else { s })
+            .collect();
         brute_components(lattice, &moved).iter().all(|&c| c == 0)
     }
 
@@ -459,7 +468,9 @@ mod tests {
     #[test]
     fn veto_forbids_splitting_an_l_shape_and_a_ring() {
         let lat = Lattice::new(12, Boundary::Periodic);
-        let at = |cells: &[(i32, i32)]| -> Vec<u32> { cells.iter().map(|&(x, y)| lat.site(x, y)).collect() };
+        let at = |cells: &[(i32, i32)]| -> Vec<u32> {
+            cells.iter().map(|&(x, y)| lat.site(x, y)).collect()
+        };
         // Straight chain: a middle cell stepping aside still touches both
         // of its neighbours diagonally.
         let mut c = Clusters::new(&lat, &at(&[(2, 5), (3, 5), (4, 5), (5, 5), (6, 5)]));
@@ -495,7 +506,12 @@ mod tests {
     #[test]
     fn merge_keeps_the_largest_and_moves_the_smaller() {
         let lat = Lattice::new(12, Boundary::Periodic);
-        let sites = [lat.site(1, 1), lat.site(2, 1), lat.site(3, 1), lat.site(6, 6)];
+        let sites = [
+            lat.site(1, 1),
+            lat.site(2, 1),
+            lat.site(3, 1),
+            lat.site(6, 6),
+        ];
         let mut c = Clusters::new(&lat, &sites);
         assert_eq!(c.count(), 2);
         let small = c.cluster_of(3);

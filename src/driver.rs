@@ -71,7 +71,8 @@ impl Simulation {
         until: f64,
         on_action: &mut dyn FnMut(&State, &Action) -> ControlFlow<()>,
     ) -> Reached {
-        self.engine.advance(&mut self.state, &mut self.rng, until, on_action)
+        self.engine
+            .advance(&mut self.state, &mut self.rng, until, on_action)
     }
 
     /// Advances to `until`.
@@ -141,7 +142,9 @@ pub fn run(
     let start = sim.time();
     let t_end = times.last().copied().unwrap_or(0) as f64;
     let tick = if opts.progress_ticks > 0 {
-        ((t_end - start) / opts.progress_ticks as f64).max(1.0).floor()
+        ((t_end - start) / opts.progress_ticks as f64)
+            .max(1.0)
+            .floor()
     } else {
         f64::INFINITY
     };
@@ -182,7 +185,8 @@ pub fn run(
             if let Some(p) = opts.progress {
                 p(sim.time());
             }
-            let stop_requested = reached == Reached::Stopped || opts.stop.is_some_and(|f| f.load(Ordering::Relaxed));
+            let stop_requested =
+                reached == Reached::Stopped || opts.stop.is_some_and(|f| f.load(Ordering::Relaxed));
             if stop_requested && sim.time() < tf {
                 return Ok(RunEnd::Interrupted(sim.time()));
             }

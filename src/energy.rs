@@ -70,12 +70,16 @@ impl EnergyField {
         for k in 0..3 {
             self.pairs[k] += c[k] as u64;
         }
-        for_kernel(&self.kernel, lattice, s, |site, k| self.counts[site][k] += 1);
+        for_kernel(&self.kernel, lattice, s, |site, k| {
+            self.counts[site][k] += 1
+        });
     }
 
     /// Records the cell at `s` leaving it.
     pub fn remove(&mut self, lattice: &Lattice, s: u32) {
-        for_kernel(&self.kernel, lattice, s, |site, k| self.counts[site][k] -= 1);
+        for_kernel(&self.kernel, lattice, s, |site, k| {
+            self.counts[site][k] -= 1
+        });
         let c = self.counts[s as usize];
         for k in 0..3 {
             self.pairs[k] -= c[k] as u64;
@@ -106,7 +110,9 @@ impl EnergyField {
 
     /// Total pair energy -sum_k eps_k * pairs_k. O(1).
     pub fn total(&self) -> f64 {
-        -(0..3).map(|k| self.eps[k] * self.pairs[k] as f64).sum::<f64>()
+        -(0..3)
+            .map(|k| self.eps[k] * self.pairs[k] as f64)
+            .sum::<f64>()
     }
 
     /// Number of cell pairs in each neighbour class.
@@ -120,7 +126,11 @@ impl EnergyField {
     }
 
     /// The field rebuilt from scratch from the occupied sites.
-    pub fn rebuilt(&self, lattice: &Lattice, occupied: impl IntoIterator<Item = u32>) -> EnergyField {
+    pub fn rebuilt(
+        &self,
+        lattice: &Lattice,
+        occupied: impl IntoIterator<Item = u32>,
+    ) -> EnergyField {
         let mut fresh = EnergyField::new(lattice, self.neighbourhood, self.eps);
         for s in occupied {
             fresh.add(lattice, s);
@@ -131,7 +141,12 @@ impl EnergyField {
 
 /// Calls `f(site, class)` for every kernel site around `s` that exists.
 #[inline]
-fn for_kernel(kernel: &[(i32, i32, u8)], lattice: &Lattice, s: u32, mut f: impl FnMut(usize, usize)) {
+fn for_kernel(
+    kernel: &[(i32, i32, u8)],
+    lattice: &Lattice,
+    s: u32,
+    mut f: impl FnMut(usize, usize),
+) {
     let l = lattice.side() as i32;
     let (x, y) = lattice.xy(s);
     let periodic = lattice.boundary() == Boundary::Periodic;

@@ -68,8 +68,14 @@ impl Observer for Collect {
 pub fn run_replica(setup: &Setup, k: u64, times: &[u64]) -> Result<Vec<Sample>, StateError> {
     let mut sim = setup.simulation(k)?;
     let mut collect = Collect::default();
-    driver::run(&mut sim, times, true, &mut [&mut collect], &RunOptions::default())
-        .expect("in-memory observers do not fail and no invariant check is requested");
+    driver::run(
+        &mut sim,
+        times,
+        true,
+        &mut [&mut collect],
+        &RunOptions::default(),
+    )
+    .expect("in-memory observers do not fail and no invariant check is requested");
     Ok(collect.0)
 }
 

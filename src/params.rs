@@ -89,23 +89,48 @@ impl Serialize for CriticalSize {
 }
 
 impl<'de> Deserialize<'de> for CriticalSize {
+    /// Accepts an integer >= 1, or `"inf"` (also TOML's bare `inf`).
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Raw {
-            Int(i64),
-            Str(String),
+        struct Visitor;
+        const EXPECTED: &str = "an integer >= 1 or \"inf\"";
+        fn bad<E: serde::de::Error>(v: impl fmt::Display) -> E {
+            E::custom(format!("n_c = {v} is out of range: must be {EXPECTED}"))
         }
-        match Raw::deserialize(d)? {
-            Raw::Int(n) if n >= 1 => Ok(CriticalSize::Finite(n as u64)),
-            Raw::Int(n) => Err(serde::de::Error::custom(format!(
-                "n_c = {n} is invalid: must be an integer >= 1 or \"inf\""
-            ))),
-            Raw::Str(s) if s == "inf" => Ok(CriticalSize::Infinite),
-            Raw::Str(s) => Err(serde::de::Error::custom(format!(
-                "n_c = {s:?} is invalid: must be an integer >= 1 or \"inf\""
-            ))),
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = CriticalSize;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(EXPECTED)
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<CriticalSize, E> {
+                if v >= 1 {
+                    Ok(CriticalSize::Finite(v as u64))
+                } else {
+                    Err(bad(v))
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<CriticalSize, E> {
+                if v >= 1 {
+                    Ok(CriticalSize::Finite(v))
+                } else {
+                    Err(bad(v))
+                }
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<CriticalSize, E> {
+                if v == f64::INFINITY {
+                    Ok(CriticalSize::Infinite)
+                } else {
+                    Err(bad(v))
+                }
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<CriticalSize, E> {
+                if v == "inf" {
+                    Ok(CriticalSize::Infinite)
+                } else {
+                    Err(bad(format!("{v:?}")))
+                }
+            }
         }
+        d.deserialize_any(Visitor)
     }
 }
 
@@ -189,7 +214,11 @@ pub enum ParamError {
     SetSyntax(String),
 }
 
-fn out_of_range(name: &'static str, value: impl fmt::Display, valid: impl Into<String>) -> ParamError {
+fn out_of_range(
+    name: &'static str,
+    value: impl fmt::Display,
+    valid: impl Into<String>,
+) -> ParamError {
     ParamError::OutOfRange {
         name,
         value: value.to_string(),
@@ -226,11 +255,7 @@ impl Params {
         }
         for (i, e) in self.eps.iter().enumerate() {
             if !e.is_finite() {
-                return Err(out_of_range(
-                    ["eps[1]", "eps[2]", "eps[3]"][i],
-                    e,
-                    "finite",
-                ));
+                return Err(out_of_range(["eps[1]", "eps[2]", "eps[3]"][i], e, "finite"));
             }
         }
         if self.t_max == 0 {
@@ -247,10 +272,7 @@ impl Params {
     ///
     /// `--set` values are TOML values; a bare word such as `walls` is taken
     /// as a string, so `--set boundary=walls` works without quotes.
-    pub fn from_sources(
-        file: Option<(&str, &str)>,
-        sets: &[String],
-    ) -> Result<Params, ParamError> {
+    pub fn from_sources(file: Option<(&str, &str)>, sets: &[String]) -> Result<Params, ParamError> {
         let mut table = toml::Table::new();
         if let Some((name, text)) = file {
             table = text.parse::<toml::Table>().map_err(|e| ParamError::Parse {
@@ -320,18 +342,29 @@ mod tests {
         assert_eq!(p.n0, 10);
         assert_eq!(p.boundary, Boundary::Walls);
         assert_eq!(p.n_c, CriticalSize::Infinite);
+        let p = Params::from_sources(Some(("f.toml", "n_c = \"inf\"")), &[]).unwrap();
+        assert_eq!(p.n_c, CriticalSize::Infinite);
+        let p = Params::from_sources(None, &["n_c=\"inf\"".into()]).unwrap();
+        assert_eq!(p.n_c, CriticalSize::Infinite);
     }
 
     #[test]
     fn errors_name_parameter_value_and_range() {
         let e = Params::from_sources(None, &["n0=50000".into()]).unwrap_err();
-        assert_eq!(e.to_string(), "n0 = 50000 is out of range: n0 <= L*L = 40000 (exceeds L*L)");
+        assert_eq!(
+            e.to_string(),
+            "n0 = 50000 is out of range: n0 <= L*L = 40000 (exceeds L*L)"
+        );
         let e = Params::from_sources(None, &["mu=1.5".into()]).unwrap_err();
         assert!(e.to_string().contains("mu = 1.5"), "{e}");
         let e = Params::from_sources(None, &["colour=3".into()]).unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");
         let e = Params::from_sources(None, &["n_c=0".into()]).unwrap_err();
         assert!(e.to_string().contains("n_c = 0"), "{e}");
+        let e = Params::from_sources(None, &["n_c=many".into()]).unwrap_err();
+        assert!(e.to_string().contains("n_c = \"many\""), "{e}");
+        let e = Params::from_sources(None, &["n_c=2.5".into()]).unwrap_err();
+        assert!(e.to_string().contains("n_c = 2.5"), "{e}");
         assert!(Params::from_sources(None, &["L".into()]).is_err());
     }
 }

@@ -85,7 +85,11 @@ impl Physics {
     /// Rolling probability given no move, min(1, beta*n) for n >= 2 (M6.2).
     #[inline]
     pub fn p_roll_given_no_move(&self, n: usize) -> f64 {
-        if n < 2 { 0.0 } else { (self.beta * n as f64).min(1.0) }
+        if n < 2 {
+            0.0
+        } else {
+            (self.beta * n as f64).min(1.0)
+        }
     }
 
     /// Unconditional rolling probability p_roll(n) = (1 - p_move) P_r (M8).

@@ -103,7 +103,10 @@ mod tests {
                 assert!(t.windows(2).all(|w| w[0] < w[1]), "{spec} {t_max}");
             }
         }
-        assert_eq!(SampleSpec::Lin(1000).times(4000), vec![0, 1000, 2000, 3000, 4000]);
+        assert_eq!(
+            SampleSpec::Lin(1000).times(4000),
+            vec![0, 1000, 2000, 3000, 4000]
+        );
         assert_eq!(SampleSpec::Log(1).times(1000), vec![0, 1, 10, 100, 1000]);
         // 20 per decade: 1, 2 (1.12 and 1.26 round to 1), ...
         let t = SampleSpec::Log(20).times(4000);

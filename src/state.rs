@@ -123,7 +123,11 @@ impl State {
         let lat = &self.lattice;
         let sites = c.cell_sites();
         if sites.len() != self.params.n0 {
-            return fail(format!("{} cells, expected n0 = {}", sites.len(), self.params.n0));
+            return fail(format!(
+                "{} cells, expected n0 = {}",
+                sites.len(),
+                self.params.n0
+            ));
         }
         // Occupancy is a bijection between cells and occupied sites.
         let mut occupied = 0;
@@ -131,12 +135,18 @@ impl State {
             if let Some(cell) = c.cell_at(s) {
                 occupied += 1;
                 if c.site_of(cell) != s {
-                    return fail(format!("site {s} holds cell {cell} which sits at {}", c.site_of(cell)));
+                    return fail(format!(
+                        "site {s} holds cell {cell} which sits at {}",
+                        c.site_of(cell)
+                    ));
                 }
             }
         }
         if occupied != sites.len() {
-            return fail(format!("{occupied} occupied sites for {} cells", sites.len()));
+            return fail(format!(
+                "{occupied} occupied sites for {} cells",
+                sites.len()
+            ));
         }
         // Membership lists agree with labels; sizes add up.
         let mut total = 0;
@@ -147,13 +157,19 @@ impl State {
             }
             for &cell in members {
                 if c.cluster_of(cell) != id {
-                    return fail(format!("cell {cell} listed in {id} but labelled {}", c.cluster_of(cell)));
+                    return fail(format!(
+                        "cell {cell} listed in {id} but labelled {}",
+                        c.cluster_of(cell)
+                    ));
                 }
             }
             total += members.len();
         }
         if total != sites.len() {
-            return fail(format!("clusters hold {total} cells, expected {}", sites.len()));
+            return fail(format!(
+                "clusters hold {total} cells, expected {}",
+                sites.len()
+            ));
         }
         // Labels equal the Moore-connected components: every contact joins
         // cells of one cluster (no two clusters touch), and each cluster is
@@ -167,7 +183,9 @@ impl State {
                 if nb != NO_SITE {
                     let other = c.cluster_at(nb);
                     if other != NONE && other != id {
-                        return fail(format!("clusters {id} and {other} touch at sites {s}, {nb}"));
+                        return fail(format!(
+                            "clusters {id} and {other} touch at sites {s}, {nb}"
+                        ));
                     }
                 }
             }
@@ -193,7 +211,10 @@ impl State {
                 }
             }
             if reached != c.size(id) {
-                return fail(format!("cluster {id} of size {} is not connected ({reached} reachable)", c.size(id)));
+                return fail(format!(
+                    "cluster {id} of size {} is not connected ({reached} reachable)",
+                    c.size(id)
+                ));
             }
         }
         // The energy field equals a rebuild.
@@ -209,7 +230,11 @@ impl State {
             ));
         }
         if fresh.pairs() != self.energy.pairs() {
-            return fail(format!("pair counts {:?}, recomputed {:?}", self.energy.pairs(), fresh.pairs()));
+            return fail(format!(
+                "pair counts {:?}, recomputed {:?}",
+                self.energy.pairs(),
+                fresh.pairs()
+            ));
         }
         Ok(())
     }

@@ -35,13 +35,16 @@ impl ParamArgs {
     /// Resolves defaults, file, `--set` and flags into validated parameters.
     pub fn resolve(&self) -> anyhow::Result<Params> {
         let text = match &self.config {
-            Some(path) => Some(
-                std::fs::read_to_string(path)
-                    .map_err(|e| UsageError(format!("cannot read --config {}: {e}", path.display())))?,
-            ),
+            Some(path) => Some(std::fs::read_to_string(path).map_err(|e| {
+                UsageError(format!("cannot read --config {}: {e}", path.display()))
+            })?),
             None => None,
         };
-        let name = self.config.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let name = self
+            .config
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
         let mut sets = self.sets.clone();
         if let Some(seed) = self.seed {
             sets.push(format!("seed={seed}"));
@@ -49,7 +52,10 @@ impl ParamArgs {
         if let Some(t) = self.t_max {
             sets.push(format!("t_max={t}"));
         }
-        Ok(Params::from_sources(text.as_deref().map(|t| (name.as_str(), t)), &sets)?)
+        Ok(Params::from_sources(
+            text.as_deref().map(|t| (name.as_str(), t)),
+            &sets,
+        )?)
     }
 }
 
@@ -69,7 +75,8 @@ pub struct OutputArgs {
 }
 
 fn parse_samples(s: &str) -> Result<SampleSpec, String> {
-    s.parse().map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
+    s.parse()
+        .map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
 }
 
 /// Arguments of `cellagg run`.
@@ -94,9 +101,11 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
     }
     let bar = indicatif::ProgressBar::new(len);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} sweeps ({eta} left) {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} sweeps ({eta} left) {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar
 }

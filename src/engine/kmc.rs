@@ -101,7 +101,10 @@ impl Catalogue {
 
     /// Total rate R = sum over filed clusters of a(n), per sweep.
     pub fn total_rate(&self) -> f64 {
-        self.classes.values().map(|c| c.rate * c.members.len() as f64).sum()
+        self.classes
+            .values()
+            .map(|c| c.rate * c.members.len() as f64)
+            .sum()
     }
 
     /// Picks a cluster with probability a(n_k)/R (or, for the
@@ -126,7 +129,9 @@ impl Catalogue {
             u -= w;
         }
         let members = &chosen?.members;
-        members.get_index(rng.random_range(0..members.len())).copied()
+        members
+            .get_index(rng.random_range(0..members.len()))
+            .copied()
     }
 
     /// The filed size of each cluster id (0 = not filed), for checks.
@@ -222,7 +227,13 @@ impl Engine for Kmc {
         self.time
     }
 
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
         loop {
             let next = match self.next_event {
                 Some(t) => t,

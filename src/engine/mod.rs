@@ -69,7 +69,13 @@ pub trait Engine {
     fn time(&self) -> f64;
     /// Advances `state` until time `until` (sweeps, >= `time()`), calling
     /// `on_action` after every simulated action.
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached;
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached;
 }
 
 /// Either engine, chosen at run time.
@@ -111,7 +117,13 @@ impl Engine for AnyEngine {
             AnyEngine::Sweep(e) => e.time(),
         }
     }
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
         self.inner().advance(state, rng, until, on_action)
     }
 }
@@ -120,5 +132,7 @@ impl Engine for AnyEngine {
 /// rate (M8's absorbing case). O(N).
 pub fn is_absorbing(state: &State) -> bool {
     let c = &state.clusters;
-    c.alive().iter().all(|&id| state.physics.rate(c.size(id)) == 0.0)
+    c.alive()
+        .iter()
+        .all(|&id| state.physics.rate(c.size(id)) == 0.0)
 }

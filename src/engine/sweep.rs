@@ -85,11 +85,19 @@ impl Sweep {
 
     /// Random sequential attempts until the clock reaches `until` or the
     /// callback asks to stop.
-    fn random(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+    fn random(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
         while self.time < until {
             let alive = state.clusters.alive();
             let n_clusters = alive.len();
-            let id = *alive.get_index(rng.random_range(0..n_clusters)).expect("index in range");
+            let id = *alive
+                .get_index(rng.random_range(0..n_clusters))
+                .expect("index in range");
             let decision = state.physics.decide_sweep(state.clusters.size(id), rng);
             let action = perform(state, id, None, decision, rng);
             self.time += 1.0 / n_clusters as f64;
@@ -113,7 +121,13 @@ impl Engine for Sweep {
         self.time
     }
 
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
         if is_absorbing(state) {
             self.time = self.time.max(until);
             return Reached::Target;

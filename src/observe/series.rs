@@ -74,7 +74,9 @@ impl CsvSeries {
             .has_headers(!self.header_written)
             .from_writer(Vec::new());
         w.serialize(row).map_err(io::Error::other)?;
-        let bytes = w.into_inner().map_err(|e| io::Error::other(e.to_string()))?;
+        let bytes = w
+            .into_inner()
+            .map_err(|e| io::Error::other(e.to_string()))?;
         self.header_written = true;
         self.out.write_all(&bytes)?;
         self.out.flush()
