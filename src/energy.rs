@@ -41,6 +41,11 @@ pub struct EnergyField {
     neighbourhood: Neighbourhood,
     /// (dx, dy, class) of every kernel site.
     kernel: Vec<(i32, i32, u8)>,
+    /// The kernel as byte rows for the fast path: byte 3 * (dx + REACH) + k
+    /// of row dy + REACH is 1 when (dx, dy) is in class k, so a cell arriving
+    /// at an interior site (x, y) adds row dy + REACH to the 21 count bytes
+    /// of the 7 sites from (x - REACH, y + dy) on.
+    rows: [[u8; ROW_BYTES]; ROWS],
     counts: Vec<[u8; 3]>,
     pairs: [u64; 3],
 }
@@ -56,10 +61,16 @@ impl EnergyField {
                 }
             }
         }
+        let mut rows = [[0u8; ROW_BYTES]; ROWS];
+        for &(dx, dy, k) in &kernel {
+            let (c, r) = ((dx + REACH) as usize, (dy + REACH) as usize);
+            rows[r][3 * c + k as usize] = 1;
+        }
         EnergyField {
             eps,
             neighbourhood,
             kernel,
+            rows,
             counts: vec![[0; 3]; lattice.sites()],
             pairs: [0; 3],
         }
@@ -70,16 +81,52 @@ impl EnergyField {
         for k in 0..3 {
             self.pairs[k] += c[k] as u64;
         }
-        for_kernel(&self.kernel, lattice, s, |site, k| self.counts[site][k] += 1);
+        if !self.interior_rows(lattice, s, u8::wrapping_add) {
+            for_kernel(&self.kernel, lattice, s, |site, k| {
+                self.counts[site][k] += 1
+            });
+        }
     }
 
     /// Records the cell at `s` leaving it.
     pub fn remove(&mut self, lattice: &Lattice, s: u32) {
-        for_kernel(&self.kernel, lattice, s, |site, k| self.counts[site][k] -= 1);
+        if !self.interior_rows(lattice, s, u8::wrapping_sub) {
+            for_kernel(&self.kernel, lattice, s, |site, k| {
+                self.counts[site][k] -= 1
+            });
+        }
         let c = self.counts[s as usize];
         for k in 0..3 {
             self.pairs[k] -= c[k] as u64;
         }
+    }
+
+    /// The fast path of `add` and `remove`: for a site at least `REACH` from
+    /// every edge, applies `op` (wrapping add or subtract) to the kernel's
+    /// count bytes one row at a time (no wrapping or edge test per site; the
+    /// compiler vectorises each 21-byte row). Returns false, doing nothing,
+    /// for other sites. Counts never leave 0..=48, so wrapping never occurs.
+    #[inline]
+    fn interior_rows(&mut self, lattice: &Lattice, s: u32, op: impl Fn(u8, u8) -> u8) -> bool {
+        let l = lattice.side() as i32;
+        let (x, y) = lattice.xy(s);
+        if x < REACH || y < REACH || x >= l - REACH || y >= l - REACH {
+            return false;
+        }
+        // A local copy, so the compiler sees that patterns and counts
+        // cannot overlap and vectorises the byte loop.
+        let rows = self.rows;
+        let bytes = self.counts.as_flattened_mut();
+        for (r, pattern) in rows.iter().enumerate() {
+            let first = ((y + r as i32 - REACH) * l + x - REACH) as usize;
+            let row: &mut [u8; ROW_BYTES] = (&mut bytes[3 * first..3 * first + ROW_BYTES])
+                .try_into()
+                .expect("a row has ROW_BYTES bytes");
+            for (b, &p) in row.iter_mut().zip(pattern) {
+                *b = op(*b, p);
+            }
+        }
+        true
     }
 
     /// Energy E(x) of a cell at `s` (the cell itself not counted).
@@ -128,6 +175,13 @@ impl EnergyField {
         fresh
     }
 }
+
+/// Largest |dx| or |dy| of a kernel site (3, for `rings`).
+const REACH: i32 = 3;
+/// Rows of the kernel's bounding square.
+const ROWS: usize = 2 * REACH as usize + 1;
+/// Count bytes in one row of the bounding square (3 classes per site).
+const ROW_BYTES: usize = 3 * ROWS;
 
 /// Calls `f(site, class)` for every kernel site around `s` that exists.
 #[inline]
@@ -193,6 +247,24 @@ mod tests {
         };
         assert_eq!(by_class(&rings), [8, 16, 24]);
         assert_eq!(by_class(&shells), [4, 4, 4]);
+    }
+
+    #[test]
+    fn interior_rows_equal_the_kernel_loop() {
+        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
+            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
+                let lat = Lattice::new(9, boundary);
+                for s in 0..81 {
+                    let mut fast = EnergyField::new(&lat, nb, [1.0; 3]);
+                    fast.add(&lat, s);
+                    let mut slow = EnergyField::new(&lat, nb, [1.0; 3]);
+                    for_kernel(&slow.kernel, &lat, s, |site, k| slow.counts[site][k] += 1);
+                    assert_eq!(fast.counts, slow.counts, "{nb:?} {boundary:?} site {s}");
+                    fast.remove(&lat, s);
+                    assert!(fast.counts.iter().all(|c| *c == [0; 3]));
+                }
+            }
+        }
     }
 
     #[test]

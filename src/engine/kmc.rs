@@ -5,8 +5,10 @@
 //! that are not certainly "stay put" are simulated: cluster k fires at rate
 //! a(n_k) = p_move + p_roll ([`crate::rules::Physics::rate`]). The
 //! [`Catalogue`] groups clusters by size (all clusters of one size share one
-//! rate), an `IndexSet` per size class giving O(1) insert, remove and uniform
-//! pick; the class is chosen by a linear pass over the non-empty classes,
+//! rate), a swap-remove `Vec` per size class with each id's position kept
+//! beside it, giving O(1) insert, remove and uniform pick without hashing
+//! (the same orders as an `IndexSet`, so the same trajectories); the class
+//! is chosen by a linear pass over the non-empty classes,
 //! O(number of distinct sizes), which stays small (at most about sqrt(2 n0)).
 //! Waiting times are exponential with the total rate R. The chosen cluster
 //! acts through [`crate::rules`], conditioned on not staying put.
@@ -21,9 +23,7 @@
 
 use super::{Engine, EngineKind, OnAction, Reached, SimRng};
 use crate::rules::{Action, Physics, perform};
-use crate::state::State;
-use indexmap::IndexMap;
-use indexmap::IndexSet;
+use crate::state::{InvariantError, State};
 use rand::RngExt;
 use rand_distr::Exp1;
 use std::ops::ControlFlow;
@@ -44,25 +44,47 @@ pub enum KmcVariant {
 /// One size class: every cluster of size `n` with a(n) > 0.
 #[derive(Clone, Debug)]
 struct Class {
+    n: usize,
     rate: f64,
-    members: IndexSet<u32>,
+    /// Member ids; `Catalogue::slot` holds each one's position.
+    members: Vec<u32>,
 }
+
+/// Marker for "no class" in `Catalogue::class_of_size`.
+const NO_CLASS: u32 = u32::MAX;
 
 /// The rate catalogue: clusters grouped by size. Knows no physics beyond the
 /// rate function it is given.
+///
+/// Layout: the classes sit in a `Vec` with swap-remove semantics (an
+/// insertion-ordered map), found by size through `class_of_size`; each
+/// class's members sit in a `Vec`, each id's position in `slot`. So insert,
+/// remove and lookup are plain array accesses, no hashing.
 #[derive(Clone, Debug, Default)]
 pub struct Catalogue {
-    classes: IndexMap<usize, Class>,
+    classes: Vec<Class>,
+    /// Index into `classes` of the class of each size, or [`NO_CLASS`].
+    class_of_size: Vec<u32>,
     /// Size under which each cluster id is filed (0 = not filed).
     filed: Vec<usize>,
+    /// Position of each filed id in its class's `members`.
+    slot: Vec<u32>,
+    /// R = sum over classes, in class order, of rate * members; recomputed
+    /// (the same sum, so bit for bit what a fresh pass gives) whenever a
+    /// class changes, which only merges cause.
+    total: f64,
 }
 
 impl Catalogue {
     /// Files every living cluster with a positive rate.
     pub fn build(state: &State) -> Catalogue {
+        let ids = state.clusters.id_bound();
         let mut cat = Catalogue {
-            classes: IndexMap::new(),
-            filed: vec![0; state.clusters.id_bound()],
+            classes: Vec::new(),
+            class_of_size: vec![NO_CLASS; state.clusters.cells() + 1],
+            filed: vec![0; ids],
+            slot: vec![0; ids],
+            total: 0.0,
         };
         for &id in state.clusters.alive() {
             cat.update(&state.physics, id, state.clusters.size(id));
@@ -77,61 +99,129 @@ impl Catalogue {
             return;
         }
         if old != 0 {
-            let class = self.classes.get_mut(&old).expect("filed class exists");
-            class.members.swap_remove(&id);
-            if class.members.is_empty() {
-                self.classes.swap_remove(&old);
+            let c = self.class_of_size[old] as usize;
+            let members = &mut self.classes[c].members;
+            let at = self.slot[id as usize] as usize;
+            members.swap_remove(at);
+            if let Some(&moved) = members.get(at) {
+                self.slot[moved as usize] = at as u32;
+            }
+            if members.is_empty() {
+                self.classes.swap_remove(c);
+                self.class_of_size[old] = NO_CLASS;
+                if let Some(moved) = self.classes.get(c) {
+                    self.class_of_size[moved.n] = c as u32;
+                }
             }
         }
         let rate = if n == 0 { 0.0 } else { physics.rate(n) };
         if rate > 0.0 {
-            self.classes
-                .entry(n)
-                .or_insert_with(|| Class {
+            let mut c = self.class_of_size[n] as usize;
+            if c == NO_CLASS as usize {
+                c = self.classes.len();
+                self.class_of_size[n] = c as u32;
+                self.classes.push(Class {
+                    n,
                     rate,
-                    members: IndexSet::new(),
-                })
-                .members
-                .insert(id);
+                    members: Vec::new(),
+                });
+            }
+            let members = &mut self.classes[c].members;
+            self.slot[id as usize] = members.len() as u32;
+            members.push(id);
             self.filed[id as usize] = n;
         } else {
             self.filed[id as usize] = 0;
         }
+        self.total = self.fresh_total();
     }
 
-    /// Total rate R = sum over filed clusters of a(n), per sweep.
+    /// R summed afresh over the classes, in class order. O(classes).
+    fn fresh_total(&self) -> f64 {
+        self.classes
+            .iter()
+            .map(|c| c.rate * c.members.len() as f64)
+            .sum()
+    }
+
+    /// Total rate R = sum over filed clusters of a(n), per sweep. O(1).
     pub fn total_rate(&self) -> f64 {
-        self.classes.values().map(|c| c.rate * c.members.len() as f64).sum()
+        self.total
     }
 
     /// Picks a cluster with probability a(n_k)/R (or, for the
     /// size-biased control, n_k a(n_k) / sum). `None` when R = 0.
     fn pick(&self, rng: &mut SimRng, size_biased: bool) -> Option<u32> {
-        let weight = |n: usize, c: &Class| {
+        let weight = |c: &Class| {
             let w = c.rate * c.members.len() as f64;
-            if size_biased { w * n as f64 } else { w }
+            if size_biased { w * c.n as f64 } else { w }
         };
-        let total: f64 = self.classes.iter().map(|(&n, c)| weight(n, c)).sum();
+        let total: f64 = if size_biased {
+            self.classes.iter().map(weight).sum()
+        } else {
+            self.total
+        };
         if total <= 0.0 {
             return None;
         }
         let mut u = rng.random::<f64>() * total;
         let mut chosen = None;
-        for (&n, c) in &self.classes {
+        for c in &self.classes {
             chosen = Some(c);
-            let w = weight(n, c);
+            let w = weight(c);
             if u < w {
                 break;
             }
             u -= w;
         }
         let members = &chosen?.members;
-        members.get_index(rng.random_range(0..members.len())).copied()
+        members.get(rng.random_range(0..members.len())).copied()
     }
 
     /// The filed size of each cluster id (0 = not filed), for checks.
     pub fn filed(&self) -> &[usize] {
         &self.filed
+    }
+
+    /// Checks the catalogue's internal links (classes found by size, each
+    /// member filed under its class's size at its recorded position, the
+    /// cached total equal to a fresh sum) and reports the first mismatch.
+    /// O(number of filed clusters); for tests.
+    pub fn check_invariants(&self) -> Result<(), InvariantError> {
+        let fail = |m: String| Err(InvariantError(m));
+        let mut members = 0;
+        for (c, class) in self.classes.iter().enumerate() {
+            if self.class_of_size.get(class.n) != Some(&(c as u32)) {
+                return fail(format!(
+                    "class {c} of size {} not found by its size",
+                    class.n
+                ));
+            }
+            if class.members.is_empty() {
+                return fail(format!("class of size {} is empty", class.n));
+            }
+            for (i, &id) in class.members.iter().enumerate() {
+                if self.filed[id as usize] != class.n || self.slot[id as usize] != i as u32 {
+                    return fail(format!(
+                        "cluster {id} at position {i} of class {}: filed {} at slot {}",
+                        class.n, self.filed[id as usize], self.slot[id as usize]
+                    ));
+                }
+            }
+            members += class.members.len();
+        }
+        let filed = self.filed.iter().filter(|&&n| n != 0).count();
+        if filed != members {
+            return fail(format!("{filed} clusters filed, {members} class members"));
+        }
+        let fresh = self.fresh_total();
+        if fresh.to_bits() != self.total.to_bits() {
+            return fail(format!(
+                "cached total rate {}, fresh sum {fresh}",
+                self.total
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -203,12 +293,15 @@ impl Kmc {
         let n = state.clusters.size(id);
         let decision = state.physics.decide_event(n, rng);
         let action = perform(state, id, None, decision, rng);
-        for &gone in &action.merge.absorbed {
-            self.catalogue.update(&state.physics, gone, 0);
+        // Only merges change sizes, hence rates.
+        if !action.merge.absorbed.is_empty() {
+            for &gone in &action.merge.absorbed {
+                self.catalogue.update(&state.physics, gone, 0);
+            }
+            let survivor = action.merge.survivor;
+            self.catalogue
+                .update(&state.physics, survivor, state.clusters.size(survivor));
         }
-        let survivor = action.merge.survivor;
-        self.catalogue
-            .update(&state.physics, survivor, state.clusters.size(survivor));
         Some(action)
     }
 }
@@ -222,7 +315,13 @@ impl Engine for Kmc {
         self.time
     }
 
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
         loop {
             let next = match self.next_event {
                 Some(t) => t,

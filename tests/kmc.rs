@@ -1,0 +1,492 @@
+//! Statistical and bookkeeping tests of the event-driven engine (MODEL.md M8)
+//! against the sweep engine (M5), issue 3.
+//!
+//! Every statistical test uses fixed seeds and states its significance level
+//! next to the assertion; each comes with a positive control that feeds the
+//! same test a deliberately wrong engine ([`KmcVariant`]) and requires a
+//! rejection. Run with `cargo test --release --test kmc` (a few seconds).
+
+use cellagg::driver::{self, RunEnd, RunOptions, Simulation};
+use cellagg::engine::kmc::{Kmc, KmcVariant};
+use cellagg::engine::sweep::Sweep;
+use cellagg::engine::{Engine, EngineKind, SimRng, is_absorbing};
+use cellagg::lattice::Lattice;
+use cellagg::params::{Boundary, CriticalSize, Neighbourhood, Order, Params};
+use cellagg::rules::{Action, Outcome};
+use cellagg::state::State;
+use cellagg::stats::{MIN_EXPECTED, Summary, chi2_homogeneity, ks_one_sample};
+use proptest::prelude::*;
+use rand::SeedableRng;
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// Significance level of every statistical test in this file (KS and
+/// chi-square): a faithful engine fails one of them with probability about
+/// 0.1% per fixed seed; a positive control must reach p <= ALPHA.
+const ALPHA: f64 = 0.001;
+
+fn rng(seed: u64) -> SimRng {
+    SimRng::seed_from_u64(seed)
+}
+
+/// A hand-built state: cells at `cells` (x, y) on an L x L lattice.
+fn hand_built(params: Params, cells: &[(i32, i32)]) -> State {
+    let lattice = Lattice::new(params.l, params.boundary);
+    let sites: Vec<u32> = cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
+    State::from_sites(
+        Params {
+            n0: sites.len(),
+            ..params
+        },
+        lattice,
+        &sites,
+    )
+}
+
+/// The fixed small states of the jump-chain and waiting-time tests. All use
+/// `order = random` so that the sweep engine is M8's jump-chain twin; each
+/// has clusters of different sizes (so a size-biased pick is wrong) and can
+/// merge.
+fn fixed_states() -> Vec<(&'static str, State)> {
+    let base = Params {
+        order: Order::Random,
+        ..Params::default()
+    };
+    // Periodic 9 x 9: an L-shaped 4-cluster (rolls can be vetoed), a single
+    // cell two sites from it, and a pair that reaches across the seam.
+    let periodic = hand_built(
+        Params {
+            l: 9,
+            mu: 0.7,
+            beta: 0.1,
+            ..base.clone()
+        },
+        &[(2, 2), (2, 3), (2, 4), (3, 4), (4, 2), (8, 6), (0, 7)],
+    );
+    // Walled 8 x 8, shells: a pair in the corner (3 allowed directions), a
+    // single on the right edge, a triple that cannot translate (n_c = 3).
+    let walls = hand_built(
+        Params {
+            l: 8,
+            boundary: Boundary::Walls,
+            neighbourhood: Neighbourhood::Shells,
+            n_c: CriticalSize::Finite(3),
+            mu: 1.0,
+            beta: 0.2,
+            ..base.clone()
+        },
+        &[(0, 0), (1, 0), (7, 3), (4, 4), (5, 4), (5, 5)],
+    );
+    // Periodic 10 x 10: a 3 x 3 block (its centre has no empty site, its
+    // edge cells are often rejected by Metropolis) and a single cell.
+    let mut block: Vec<(i32, i32)> = (0..9).map(|i| (2 + i % 3, 2 + i / 3)).collect();
+    block.push((6, 3));
+    let block = hand_built(
+        Params {
+            l: 10,
+            beta: 0.5,
+            ..base.clone()
+        },
+        &block,
+    );
+    // A uniform deposition (M2) on a 10 x 10 torus, n_c = inf.
+    let deposited = State::new(
+        &Params {
+            l: 10,
+            n0: 18,
+            beta: 0.2,
+            n_c: CriticalSize::Infinite,
+            ..base
+        },
+        &mut rng(11),
+    )
+    .expect("valid parameters");
+    vec![
+        ("periodic", periodic),
+        ("walls", walls),
+        ("block", block),
+        ("deposited", deposited),
+    ]
+}
+
+// ---------------------------------------------------------------------------
+// Waiting times
+// ---------------------------------------------------------------------------
+
+/// Time of the first event of a fresh `kmc` engine from `state` at t = 0.
+fn first_event_time(state: &State, variant: KmcVariant, rng: &mut SimRng) -> f64 {
+    let mut kmc = Kmc::new(state, 0.0);
+    kmc.set_variant(variant);
+    let mut scratch = state.clone();
+    // Advancing to t = 0 draws the pending waiting time and stops before it.
+    kmc.advance(&mut scratch, rng, 0.0, &mut |_, _| ControlFlow::Break(()));
+    kmc.next_event().expect("the waiting time was drawn")
+}
+
+/// KS p-value of `draws` first-event times against Exp(R), R the total rate.
+fn waiting_time_p(state: &State, variant: KmcVariant, seed: u64, draws: usize) -> f64 {
+    let r = Kmc::new(state, 0.0).catalogue().total_rate();
+    assert!(r > 0.0);
+    let mut rng = rng(seed);
+    let times: Vec<f64> = (0..draws)
+        .map(|_| first_event_time(state, variant, &mut rng))
+        .collect();
+    ks_one_sample(&times, |t| 1.0 - (-r * t).exp())
+        .expect("valid sample")
+        .p_value
+}
+
+#[test]
+fn waiting_times_are_exponential_with_the_total_rate() {
+    for (i, (name, state)) in fixed_states().iter().enumerate() {
+        let p = waiting_time_p(state, KmcVariant::Faithful, 100 + i as u64, 4000);
+        // Level ALPHA = 0.001, one-sample KS against Exp(R).
+        assert!(
+            p > ALPHA,
+            "{name}: waiting times rejected as Exp(R) at alpha = {ALPHA}: p = {p:.3e}"
+        );
+        // Positive control: dt = 1/R must be rejected by the same test.
+        let p_control = waiting_time_p(state, KmcVariant::FixedWaitingTime, 100 + i as u64, 4000);
+        assert!(
+            p_control <= ALPHA,
+            "{name}: control dt = 1/R not rejected at alpha = {ALPHA}: p = {p_control:.3e}"
+        );
+        eprintln!("waiting times {name}: p = {p:.3}, control dt = 1/R: p = {p_control:.1e}");
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Jump chain
+// ---------------------------------------------------------------------------
+
+/// An action as a category: (cluster, outcome kind, cell or direction,
+/// target site). Which parts merged follows from these and the fixed state.
+type Key = (u32, u8, u32, u32);
+
+fn key(a: &Action) -> Key {
+    let c = a.cluster;
+    match a.outcome {
+        Outcome::Stay => (c, 0, 0, 0),
+        Outcome::Moved { dir } => (c, 1, dir as u32, 0),
+        Outcome::Blocked => (c, 2, 0, 0),
+        Outcome::NoSite { cell } => (c, 3, cell, 0),
+        Outcome::Rejected { cell, target } => (c, 4, cell, target),
+        Outcome::Vetoed { cell, target } => (c, 5, cell, target),
+        Outcome::Rolled { cell, target } => (c, 6, cell, target),
+    }
+}
+
+/// The first event of a fresh `kmc` engine from a copy of `state`.
+fn kmc_next(state: &State, variant: KmcVariant, rng: &mut SimRng) -> Action {
+    let mut s = state.clone();
+    let mut kmc = Kmc::new(&s, 0.0);
+    kmc.set_variant(variant);
+    kmc.step(&mut s, rng)
+        .expect("the fixed states have a positive total rate")
+}
+
+/// The first action that is not a stay-put of the `order = random` sweep
+/// engine from a copy of `state`.
+fn sweep_next(state: &State, rng: &mut SimRng) -> Action {
+    assert_eq!(state.params.order, Order::Random);
+    let mut s = state.clone();
+    let mut sweep = Sweep::new(&s, 0.0);
+    let mut first = None;
+    sweep.advance(&mut s, rng, 1e9, &mut |_, a| {
+        first = Some(a.clone());
+        ControlFlow::Break(())
+    });
+    first.expect("the fixed states have a positive total rate")
+}
+
+/// Chi-square homogeneity of the next-action distributions of two samplers.
+fn jump_chain_p(rows: [&[Key]; 2]) -> (f64, usize) {
+    let mut table: BTreeMap<Key, [u64; 2]> = BTreeMap::new();
+    for (r, keys) in rows.iter().enumerate() {
+        for &k in *keys {
+            table.entry(k).or_default()[r] += 1;
+        }
+    }
+    let columns = table.len();
+    let rows: Vec<Vec<u64>> = (0..2)
+        .map(|r| table.values().map(|c| c[r]).collect())
+        .collect();
+    let chi = chi2_homogeneity(&rows, MIN_EXPECTED).expect("enough categories");
+    (chi.p_value, columns)
+}
+
+#[test]
+fn jump_chain_equals_the_random_order_sweep() {
+    const TRIALS: usize = 20_000;
+    let mut seen_kinds = [0u64; 7];
+    let mut seen_merges = 0;
+    for (i, (name, state)) in fixed_states().iter().enumerate() {
+        let seed = 200 + 10 * i as u64;
+        let (mut r_sweep, mut r_kmc, mut r_biased) = (rng(seed), rng(seed + 1), rng(seed + 2));
+        let sweep: Vec<Action> = (0..TRIALS)
+            .map(|_| sweep_next(state, &mut r_sweep))
+            .collect();
+        let kmc: Vec<Action> = (0..TRIALS)
+            .map(|_| kmc_next(state, KmcVariant::Faithful, &mut r_kmc))
+            .collect();
+        let biased: Vec<Key> = (0..TRIALS)
+            .map(|_| key(&kmc_next(state, KmcVariant::SizeBiasedPick, &mut r_biased)))
+            .collect();
+        for a in sweep.iter().chain(&kmc) {
+            assert_ne!(
+                a.outcome,
+                Outcome::Stay,
+                "{name}: a stay-put was reported as an event"
+            );
+            seen_kinds[key(a).1 as usize] += 1;
+            seen_merges += !a.merge.absorbed.is_empty() as u64;
+        }
+        let sweep: Vec<Key> = sweep.iter().map(key).collect();
+        let kmc: Vec<Key> = kmc.iter().map(key).collect();
+        let (p, columns) = jump_chain_p([&sweep, &kmc]);
+        // Level ALPHA = 0.001, chi-square homogeneity over the actions.
+        assert!(
+            p > ALPHA,
+            "{name}: kmc's next action differs from the random-order sweep's at alpha = {ALPHA}: p = {p:.3e}"
+        );
+        // Positive control: picking clusters by n*a(n) must be rejected.
+        let (p_control, _) = jump_chain_p([&sweep, &biased]);
+        assert!(
+            p_control <= ALPHA,
+            "{name}: size-biased pick not rejected at alpha = {ALPHA}: p = {p_control:.3e}"
+        );
+        eprintln!(
+            "jump chain {name}: {columns} actions, p = {p:.3}, control size-biased pick: p = {p_control:.1e}"
+        );
+    }
+    // The states exercise every kind of outcome except the rare Blocked.
+    for (kind, label) in [
+        (1, "moves"),
+        (3, "no-site rolls"),
+        (4, "rejections"),
+        (5, "vetoes"),
+        (6, "rolls"),
+    ] {
+        assert!(seen_kinds[kind] > 0, "no {label} among the sampled actions");
+    }
+    assert!(seen_merges > 0, "no merge among the sampled actions");
+}
+
+// ---------------------------------------------------------------------------
+// Rate bookkeeping
+// ---------------------------------------------------------------------------
+
+/// The catalogue against a recomputation from scratch.
+fn check_catalogue(kmc: &Kmc, state: &State) -> Result<(), TestCaseError> {
+    let c = &state.clusters;
+    let fresh: f64 = c
+        .alive()
+        .iter()
+        .map(|&id| state.physics.rate(c.size(id)))
+        .sum();
+    let kept = kmc.catalogue().total_rate();
+    prop_assert!(
+        (kept - fresh).abs() <= 1e-12 * fresh,
+        "total rate {} kept, {} recomputed",
+        kept,
+        fresh
+    );
+    let filed = kmc.catalogue().filed();
+    prop_assert_eq!(filed.len(), c.id_bound());
+    for (id, &n) in filed.iter().enumerate() {
+        let id = id as u32;
+        let expected = if c.is_alive(id) && state.physics.rate(c.size(id)) > 0.0 {
+            c.size(id)
+        } else {
+            0
+        };
+        prop_assert_eq!(n, expected, "cluster {} filed under the wrong size", id);
+    }
+    prop_assert_eq!(kmc.catalogue().check_invariants(), Ok(()));
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 96,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+    /// After every event the maintained total rate and the size filing equal
+    /// a recomputation from scratch, on random small systems.
+    #[test]
+    fn rate_bookkeeping_is_exact_after_every_event(
+        l in 7usize..13,
+        density in 0.05f64..0.5,
+        mu in prop_oneof![Just(0.0), Just(1.0), 0.0f64..1.0],
+        beta in prop_oneof![Just(0.0), 0.0f64..0.6],
+        n_c in prop_oneof![Just(CriticalSize::Infinite), (1u64..8).prop_map(CriticalSize::Finite)],
+        walls in any::<bool>(),
+        shells in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let params = Params {
+            l,
+            n0: ((density * (l * l) as f64) as usize).max(1),
+            mu,
+            beta,
+            n_c,
+            boundary: if walls { Boundary::Walls } else { Boundary::Periodic },
+            neighbourhood: if shells { Neighbourhood::Shells } else { Neighbourhood::Rings },
+            ..Params::default()
+        };
+        let mut rng = rng(seed);
+        let mut state = State::new(&params, &mut rng).expect("valid parameters");
+        let mut kmc = Kmc::new(&state, 0.0);
+        check_catalogue(&kmc, &state)?;
+        for _ in 0..400 {
+            let Some(_) = kmc.step(&mut state, &mut rng) else {
+                prop_assert!(is_absorbing(&state));
+                break;
+            };
+            check_catalogue(&kmc, &state)?;
+        }
+        prop_assert_eq!(state.check_invariants(), Ok(()));
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Diffusion of a single cell
+// ---------------------------------------------------------------------------
+
+/// Every engine: `kmc` and the sweep in each visiting order.
+fn engines() -> [(&'static str, EngineKind, Order); 4] {
+    [
+        ("kmc", EngineKind::Kmc, Order::Cells),
+        ("sweep/cells", EngineKind::Sweep, Order::Cells),
+        ("sweep/clusters", EngineKind::Sweep, Order::Clusters),
+        ("sweep/random", EngineKind::Sweep, Order::Random),
+    ]
+}
+
+#[test]
+fn single_cell_msd_is_one_and_a_half_mu_per_sweep() {
+    // E|d|^2 per step over the 8 directions: (4*1 + 4*2)/8 = 1.5; a single
+    // cell steps with probability mu per sweep (sweep) or at rate a(1) = mu
+    // (kmc), so MSD(T) = 1.5 mu T exactly, for every T.
+    const REPLICAS: usize = 4000;
+    const T: f64 = 40.0;
+    let mu = 0.6;
+    for (name, kind, order) in engines() {
+        let params = Params {
+            l: 21,
+            mu,
+            beta: 0.0,
+            order,
+            ..Params::default()
+        };
+        let start = hand_built(params, &[(10, 10)]);
+        let mut rng = rng(300 + order as u64 + 10 * (kind == EngineKind::Kmc) as u64);
+        let per_sweep: Vec<f64> = (0..REPLICAS)
+            .map(|_| {
+                let mut state = start.clone();
+                let mut engine = cellagg::engine::AnyEngine::new(kind, &state, 0.0);
+                // Unwrapped displacement, one minimal-image step at a time.
+                let (mut dx, mut dy) = (0i64, 0i64);
+                let mut at = state.clusters.site_of(0);
+                engine.advance(&mut state, &mut rng, T, &mut |s, _| {
+                    let now = s.clusters.site_of(0);
+                    let (sx, sy) = s.lattice.delta(at, now);
+                    (dx, dy) = (dx + sx as i64, dy + sy as i64);
+                    at = now;
+                    ControlFlow::Continue(())
+                });
+                assert_eq!(engine.time(), T);
+                (dx * dx + dy * dy) as f64 / T
+            })
+            .collect();
+        let s = Summary::of(&per_sweep).expect("many replicas");
+        let expected = 1.5 * mu;
+        // Within 3 standard errors (two-sided level about 0.0027).
+        assert!(
+            (s.mean - expected).abs() <= 3.0 * s.se,
+            "{name}: MSD per sweep {:.4} +- {:.4}, expected {expected:.3} within 3 SE",
+            s.mean,
+            s.se
+        );
+        eprintln!(
+            "MSD {name}: {:.4} +- {:.4} per sweep (expected {expected:.3})",
+            s.mean, s.se
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The absorbing case
+// ---------------------------------------------------------------------------
+
+/// Runs `f` on another thread and fails if it takes longer than `limit`.
+fn within<T: Send + 'static>(
+    limit: Duration,
+    what: &str,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> T {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.recv_timeout(limit)
+        .unwrap_or_else(|e| panic!("{what}: no result within {limit:?} ({e})"))
+}
+
+#[test]
+fn absorbing_runs_end_at_t_max_without_hanging() {
+    const T_MAX: u64 = 1_000_000_000_000;
+    // Absorbing from the start (nothing moves), and absorbing after a while
+    // (singles move until every cell is in an immobile, non-rolling pair or
+    // larger: n_c = 2, beta = 0).
+    let cases = [
+        (
+            "frozen",
+            Params {
+                l: 10,
+                n0: 20,
+                mu: 0.0,
+                beta: 0.0,
+                ..Params::default()
+            },
+        ),
+        (
+            "freezing",
+            Params {
+                l: 8,
+                n0: 12,
+                mu: 1.0,
+                beta: 0.0,
+                n_c: CriticalSize::Finite(2),
+                ..Params::default()
+            },
+        ),
+    ];
+    for (case, params) in cases {
+        for (name, kind, order) in engines() {
+            let params = Params {
+                order,
+                t_max: T_MAX,
+                ..params.clone()
+            };
+            let (end, time, absorbing) = within(Duration::from_secs(30), name, move || {
+                let mut sim = Simulation::new(&params, kind).expect("valid parameters");
+                let end = driver::run(
+                    &mut sim,
+                    &[0, params.t_max],
+                    true,
+                    &mut [],
+                    &RunOptions::default(),
+                )
+                .expect("no observer, no check");
+                (end, sim.time(), is_absorbing(&sim.state))
+            });
+            assert_eq!(end, RunEnd::Finished, "{case}, {name}");
+            assert_eq!(time, T_MAX as f64, "{case}, {name}: stopped at t = {time}");
+            assert!(absorbing, "{case}, {name}: not absorbing at t_max");
+        }
+    }
+}
