@@ -92,6 +92,26 @@ pub struct Merge {
     pub absorbed: Vec<u32>,
 }
 
+/// Everything that defines a [`Clusters`] value, in a plain serialisable
+/// form (checkpoints). Orders matter: `alive` is the order of uniform cluster
+/// picks and each member list the order of uniform cell picks, so both are
+/// kept as they are, not sorted.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClustersParts {
+    /// Site of each cell, by cell id.
+    pub cell_site: Vec<u32>,
+    /// Cells of each cluster id, in member order (empty once retired).
+    pub members: Vec<Vec<u32>>,
+    /// Living cluster ids in the order of `Clusters::alive`.
+    pub alive: Vec<u32>,
+}
+
+/// Why [`Clusters::from_parts`] refused its input.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+#[error("inconsistent cluster data: {0}")]
+pub struct PartsError(pub String);
+
 /// Occupancy and cluster membership.
 #[derive(Clone, Debug)]
 pub struct Clusters {
@@ -230,6 +250,107 @@ impl Clusters {
     /// All cell sites, by cell id.
     pub fn cell_sites(&self) -> &[u32] {
         &self.cell_site
+    }
+
+    /// The data that defines this value, orders included (see
+    /// [`ClustersParts`]); the inverse of [`Clusters::from_parts`].
+    pub fn to_parts(&self) -> ClustersParts {
+        ClustersParts {
+            cell_site: self.cell_site.clone(),
+            members: self.members.clone(),
+            alive: self.alive.iter().copied().collect(),
+        }
+    }
+
+    /// Rebuilds the occupancy and membership tables from [`ClustersParts`],
+    /// keeping the order of `alive` and of every member list, so that a
+    /// continuation draws exactly what the original would have drawn.
+    ///
+    /// Checks that the parts are self-consistent (sites on the lattice and
+    /// distinct, every cell in exactly one member list, `alive` listing the
+    /// non-empty lists once each); whether clusters are Moore-connected
+    /// components is left to [`crate::state::State::check_invariants`].
+    /// O(L^2 + n0).
+    pub fn from_parts(lattice: &Lattice, parts: ClustersParts) -> Result<Clusters, PartsError> {
+        let fail = |m: String| Err(PartsError(m));
+        let ClustersParts {
+            cell_site,
+            members,
+            alive: alive_list,
+        } = parts;
+        let n = cell_site.len();
+        if n > u32::MAX as usize / 2 || members.len() > n {
+            return fail(format!(
+                "{} cluster ids for {n} cells (at most one id per cell)",
+                members.len()
+            ));
+        }
+        let mut site_cell = vec![NONE; lattice.sites()];
+        for (cell, &s) in cell_site.iter().enumerate() {
+            if s as usize >= site_cell.len() {
+                return fail(format!(
+                    "cell {cell} at site {s}, outside the {} sites of the lattice",
+                    site_cell.len()
+                ));
+            }
+            if site_cell[s as usize] != NONE {
+                return fail(format!(
+                    "cells {} and {cell} share site {s}",
+                    site_cell[s as usize]
+                ));
+            }
+            site_cell[s as usize] = cell as u32;
+        }
+        let mut cell_cluster = vec![NONE; n];
+        for (id, list) in members.iter().enumerate() {
+            for &cell in list {
+                let Some(label) = cell_cluster.get_mut(cell as usize) else {
+                    return fail(format!(
+                        "cluster {id} lists cell {cell}, but there are {n} cells"
+                    ));
+                };
+                if *label != NONE {
+                    return fail(format!(
+                        "cell {cell} listed in clusters {} and {id}",
+                        *label
+                    ));
+                }
+                *label = id as u32;
+            }
+        }
+        if let Some(cell) = cell_cluster.iter().position(|&c| c == NONE) {
+            return fail(format!("cell {cell} belongs to no cluster"));
+        }
+        let mut alive = IndexSet::with_capacity(alive_list.len());
+        for &id in &alive_list {
+            match members.get(id as usize) {
+                None => return fail(format!("alive cluster {id} does not exist")),
+                Some(list) if list.is_empty() => {
+                    return fail(format!("alive cluster {id} has no cells"));
+                }
+                Some(_) => {}
+            }
+            if !alive.insert(id) {
+                return fail(format!("cluster {id} listed twice as alive"));
+            }
+        }
+        let non_empty = members.iter().filter(|m| !m.is_empty()).count();
+        if non_empty != alive.len() {
+            return fail(format!(
+                "{non_empty} clusters have cells but {} are listed as alive",
+                alive.len()
+            ));
+        }
+        Ok(Clusters {
+            site_cell,
+            cell_site,
+            cell_cluster,
+            members,
+            alive,
+            mark: vec![0; lattice.sites()],
+            stamp: 0,
+            queues: [VecDeque::new(), VecDeque::new()],
+        })
     }
 
     /// Takes `cell` off its site (the site becomes empty).

@@ -1,11 +1,16 @@
 //! The driver owns the time loop: it advances the engine from stop to stop
-//! (sample times, progress ticks), calls the observers at sample times, checks
-//! invariants when asked and honours a stop request. Engines only advance the
-//! state to a requested time.
+//! (sample times, progress ticks, checkpoint times), calls the observers at
+//! sample times, saves periodic checkpoints, checks invariants when asked and
+//! honours a stop request. Engines only advance the state to a requested time.
 //!
 //! Advancing to an intermediate time never changes a trajectory: the sweep
 //! engine stops between sweeps and the event-driven engine keeps its pending
-//! event, so progress ticks and samples are free of side effects.
+//! event, so progress ticks, samples and checkpoints are free of side effects.
+//! A stop requested through [`RunOptions::stop`] (a signal) or an invariant
+//! check takes effect at the engine's next safe point: after the current
+//! event for `kmc`, at the end of the current sweep for `sweep` (after the
+//! current attempt in its `random` order); a simulation stopped there
+//! continues exactly as if it had never stopped.
 
 use crate::engine::{AnyEngine, Engine, EngineKind, Reached, SimRng};
 use crate::params::Params;
@@ -100,6 +105,18 @@ pub struct RunOptions<'a> {
     /// Number of intermediate stops between samples for progress reports
     /// (time-based; 0 = only at samples).
     pub progress_ticks: u64,
+    /// Periodic checkpoints (`--checkpoint-every`); `None` = none.
+    pub checkpoints: Option<Checkpoints<'a>>,
+}
+
+/// Periodic checkpoints requested from [`run`]. The driver decides when;
+/// `save` decides how (see [`crate::io::checkpoint`]).
+#[derive(Clone, Copy)]
+pub struct Checkpoints<'a> {
+    /// Interval in sweeps (>= 1): a checkpoint at every multiple of it.
+    pub every: u64,
+    /// Saves the simulation as the checkpoint of sweep time `t`.
+    pub save: &'a dyn Fn(u64, &Simulation) -> std::io::Result<()>,
 }
 
 /// How a run ended.
@@ -132,6 +149,13 @@ pub enum RunError {
 /// Runs `sim` through the sample times `times` (sorted). Samples at or before
 /// the current time are skipped, except that a sample at exactly the current
 /// time is taken when `sample_now` is set (a fresh run's t = 0).
+///
+/// Periodic checkpoints ([`RunOptions::checkpoints`]) are saved at every
+/// multiple of their interval after the current time, after that time's
+/// sample when it is one: a checkpoint at time t therefore always follows
+/// every sample at or before t, which is what a resume relies on. A stop
+/// request is honoured at the engine's next safe point (see
+/// [`crate::engine::OnAction`]).
 pub fn run(
     sim: &mut Simulation,
     times: &[u64],
@@ -148,55 +172,104 @@ pub fn run(
     } else {
         f64::INFINITY
     };
+    let every = opts.checkpoints.map(|c| c.every.max(1) as f64);
+    // The first checkpoint time strictly after `t`.
+    let next_checkpoint = |t: f64| every.map_or(f64::INFINITY, |e| ((t / e).floor() + 1.0) * e);
+    let save = |t: f64, sim: &Simulation| -> Result<(), RunError> {
+        if let Some(c) = opts.checkpoints {
+            (c.save)(t as u64, sim)?;
+        }
+        Ok(())
+    };
+    let stop_requested = || opts.stop.is_some_and(|f| f.load(Ordering::Relaxed));
     let mut actions: u64 = 0;
-    let mut failure: Option<RunError> = None;
+    if opts.check_invariants.is_some() {
+        check_everything(sim, actions)?;
+    }
     for &t in times {
         let tf = t as f64;
         if tf < start || (tf == start && !sample_now) {
             continue;
         }
         while sim.time() < tf {
-            // tick >= 1, so the next stop lies strictly ahead.
-            let stop_at = (sim.time() + tick).floor().min(tf);
-            let reached = sim.advance_with(stop_at, &mut |state, _| {
-                actions += 1;
-                if let Some(k) = opts.check_invariants
-                    && actions % k == 0
-                    && let Err(error) = state.check_invariants()
-                {
-                    failure = Some(RunError::Invariant {
-                        action: actions,
-                        time: f64::NAN,
-                        error,
-                    });
+            // tick >= 1 and checkpoints lie after now: the stop is ahead.
+            let checkpoint = next_checkpoint(sim.time());
+            let stop_at = (sim.time() + tick).floor().min(tf).min(checkpoint);
+            let mut failure: Option<(u64, InvariantError)> = None;
+            let mut engine_check_due = false;
+            sim.advance_with(stop_at, &mut |state, _| {
+                if failure.is_some() {
                     return ControlFlow::Break(());
                 }
-                match opts.stop {
-                    Some(flag) if flag.load(Ordering::Relaxed) => ControlFlow::Break(()),
-                    _ => ControlFlow::Continue(()),
+                actions += 1;
+                if let Some(k) = opts.check_invariants
+                    && actions.is_multiple_of(k)
+                {
+                    if let Err(error) = state.check_invariants() {
+                        failure = Some((actions, error));
+                        return ControlFlow::Break(());
+                    }
+                    // The engine's own tables are checked by the driver,
+                    // once the engine has stopped at its next safe point.
+                    engine_check_due = true;
+                    return ControlFlow::Break(());
+                }
+                if stop_requested() {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
                 }
             });
-            if let Some(mut e) = failure.take() {
-                if let RunError::Invariant { time, .. } = &mut e {
-                    *time = sim.time();
-                }
-                return Err(e);
+            if let Some((action, error)) = failure {
+                return Err(RunError::Invariant {
+                    action,
+                    time: sim.time(),
+                    error,
+                });
+            }
+            if engine_check_due {
+                check_everything(sim, actions)?;
             }
             if let Some(p) = opts.progress {
                 p(sim.time());
             }
-            let stop_requested =
-                reached == Reached::Stopped || opts.stop.is_some_and(|f| f.load(Ordering::Relaxed));
-            if stop_requested && sim.time() < tf {
+            // Reached, or passed by the sweep that a stop request (or an
+            // invariant check) let finish: the state is the one an
+            // uninterrupted run has at this checkpoint either way.
+            if sim.time() >= checkpoint && checkpoint < tf {
+                save(checkpoint, sim)?;
+            }
+            if stop_requested() && sim.time() < tf {
                 return Ok(RunEnd::Interrupted(sim.time()));
             }
         }
         for obs in observers.iter_mut() {
             obs.observe(t, sim)?;
         }
-        if opts.stop.is_some_and(|f| f.load(Ordering::Relaxed)) && tf < t_end {
+        if tf > start && every.is_some_and(|e| tf % e == 0.0) {
+            save(tf, sim)?;
+        }
+        if stop_requested() && tf < t_end {
             return Ok(RunEnd::Interrupted(sim.time()));
         }
     }
     Ok(RunEnd::Finished)
+}
+
+/// The full recomputation of `--check-invariants`: the state
+/// ([`State::check_invariants`]) and the engine's tables
+/// ([`AnyEngine::check_invariants`]).
+fn check_everything(sim: &Simulation, action: u64) -> Result<(), RunError> {
+    let error = match sim.state.check_invariants() {
+        Err(e) => e,
+        Ok(()) => match sim.engine.check_invariants(&sim.state) {
+            Ok(()) => return Ok(()),
+            Err(e) => InvariantError(format!("{} engine: {e}", sim.engine.kind())),
+        },
+    };
+    Err(RunError::Invariant {
+        action,
+        time: sim.time(),
+        error,
+    })
 }

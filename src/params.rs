@@ -134,6 +134,10 @@ impl<'de> Deserialize<'de> for CriticalSize {
     }
 }
 
+/// Largest `t_max`: 2^53, so that every whole sweep time is exact as an
+/// `f64` (the engines' clocks).
+pub const MAX_T_MAX: u64 = 1 << 53;
+
 /// Every parameter of MODEL.md's table, validated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -226,6 +230,28 @@ fn out_of_range(
     }
 }
 
+/// Prefixes a deserialisation message with the key (and value) that caused
+/// it, found by reading the keys one at a time (serde's messages do not name
+/// the field), and words Rust's type names for users.
+fn name_the_key(table: &toml::Table, message: &str) -> String {
+    let words = |m: &str| {
+        m.replace("expected usize", "expected a non-negative integer")
+            .replace("expected u64", "expected a non-negative integer")
+            .replace("expected f64", "expected a number")
+    };
+    for (key, value) in table {
+        let mut alone = toml::Table::new();
+        alone.insert(key.clone(), value.clone());
+        if let Err(e) = toml::Value::Table(alone).try_into::<Params>() {
+            if e.message().contains("out of range") {
+                return words(e.message());
+            }
+            return format!("{key} = {value}: {}", words(e.message()));
+        }
+    }
+    words(message)
+}
+
 impl Params {
     /// Checks every range of MODEL.md's table.
     pub fn validate(&self) -> Result<(), ParamError> {
@@ -261,6 +287,13 @@ impl Params {
         if self.t_max == 0 {
             return Err(out_of_range("t_max", self.t_max, "t_max > 0"));
         }
+        if self.t_max > MAX_T_MAX {
+            return Err(out_of_range(
+                "t_max",
+                self.t_max,
+                format!("t_max <= 2^53 = {MAX_T_MAX} (times must be exact in f64)"),
+            ));
+        }
         if self.n_min < 2 {
             return Err(out_of_range("n_min", self.n_min, "n_min >= 2"));
         }
@@ -294,7 +327,7 @@ impl Params {
             table.insert(key.to_string(), parsed);
         }
         let params: Params =
-            toml::Value::Table(table)
+            toml::Value::Table(table.clone())
                 .try_into()
                 .map_err(|e: toml::de::Error| ParamError::Parse {
                     source_name: match file {
@@ -302,7 +335,7 @@ impl Params {
                         Some((name, _)) => format!("{name} with --set"),
                         None => "--set".to_string(),
                     },
-                    message: e.message().to_string(),
+                    message: name_the_key(&table, e.message()),
                 })?;
         params.validate()?;
         Ok(params)

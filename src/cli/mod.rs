@@ -1,7 +1,9 @@
 //! Subcommands of the `cellagg` binary (INTERFACE.md). Each one parses its
 //! arguments into library types and calls the library.
 
+mod resume;
 mod run;
+mod session;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,6 +21,8 @@ pub struct Cli {
 enum Command {
     /// Run one trajectory.
     Run(run::RunArgs),
+    /// Continue a run from a checkpoint (exactly, with the same engine).
+    Resume(resume::ResumeArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -30,5 +34,6 @@ pub struct UsageError(pub String);
 pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run(args),
+        Command::Resume(args) => resume::resume(args),
     }
 }

@@ -1,9 +1,9 @@
 //! `cellagg run`: one trajectory.
 
-use super::UsageError;
+use super::{UsageError, session};
 use anyhow::Context;
-use cellagg::driver::{self, RunEnd, RunOptions, Simulation};
-use cellagg::engine::{Engine, EngineKind};
+use cellagg::driver::{self, Checkpoints, RunOptions, Simulation};
+use cellagg::engine::EngineKind;
 use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
 use cellagg::params::Params;
 use cellagg::schedule::SampleSpec;
@@ -92,6 +92,10 @@ pub struct RunArgs {
     /// Output folder (created if missing).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// Also write `checkpoint-<t>.ckpt` every T sweeps (every run ends
+    /// with `checkpoint.ckpt`).
+    #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.
@@ -112,6 +116,8 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
+    session::check_limits(args.output.samples, params.t_max, args.checkpoint_every)?;
+    let stop = session::install_signal_handlers()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
     let started = Instant::now();
@@ -135,30 +141,26 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot write {}", args.out.join("timeseries.csv").display()))?;
     let bar = progress_bar(params.t_max, args.output.quiet);
     let progress = |t: f64| bar.set_position(t as u64);
+    let save = session::periodic_saver(&args.out, args.output.samples, args.checkpoint_every);
     let opts = RunOptions {
         check_invariants: args.output.check_invariants,
-        stop: None,
+        stop: Some(stop.as_ref()),
         progress: Some(&progress),
         progress_ticks: 200,
+        checkpoints: args
+            .checkpoint_every
+            .map(|every| Checkpoints { every, save: &save }),
     };
     let end = driver::run(&mut sim, &times, true, &mut [&mut series], &opts)?;
     bar.finish_and_clear();
-    info.status = match end {
-        RunEnd::Finished => "finished".into(),
-        RunEnd::Interrupted(_) => "interrupted".into(),
-    };
-    info.time = sim.engine.time();
-    info.wall_seconds = started.elapsed().as_secs_f64();
-    info.counters = sim.state.counters;
-    write_run_info(&args.out, &info)?;
-    eprintln!(
-        "{} engine: t = {} sweeps, {} clusters, largest {}, {:.3} s -> {}",
-        args.engine,
-        info.time,
-        sim.state.clusters.count(),
-        sim.state.largest(),
-        info.wall_seconds,
-        args.out.display()
-    );
-    Ok(ExitCode::SUCCESS)
+    drop(series);
+    session::finish(
+        &args.out,
+        &sim,
+        end,
+        &mut info,
+        args.output.samples,
+        args.checkpoint_every,
+        started,
+    )
 }

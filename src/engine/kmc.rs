@@ -138,6 +138,70 @@ impl Catalogue {
     pub fn filed(&self) -> &[usize] {
         &self.filed
     }
+
+    /// The size classes in catalogue order, each with its members in order
+    /// (checkpoints). Both orders decide which cluster a given random number
+    /// picks, so an exact continuation needs them; a fresh
+    /// [`Catalogue::build`] would in general order them differently.
+    pub fn to_parts(&self) -> Vec<(usize, Vec<u32>)> {
+        self.classes
+            .iter()
+            .map(|(&n, c)| (n, c.members.iter().copied().collect()))
+            .collect()
+    }
+
+    /// Rebuilds a catalogue from [`Catalogue::to_parts`] for `state`, and
+    /// checks that it files exactly the living clusters of positive rate,
+    /// each under its size (rates are recomputed from `state.physics`).
+    /// O(N + id bound).
+    pub fn from_parts(state: &State, parts: Vec<(usize, Vec<u32>)>) -> Result<Catalogue, String> {
+        let clusters = &state.clusters;
+        let mut cat = Catalogue {
+            classes: IndexMap::with_capacity(parts.len()),
+            filed: vec![0; clusters.id_bound()],
+        };
+        for (n, list) in parts {
+            if list.is_empty() {
+                return Err(format!("size class {n} is empty"));
+            }
+            let rate = if n == 0 { 0.0 } else { state.physics.rate(n) };
+            if rate <= 0.0 {
+                return Err(format!(
+                    "size class {n} has rate {rate}, so it cannot be filed"
+                ));
+            }
+            let mut members = IndexSet::with_capacity(list.len());
+            for id in list {
+                if id as usize >= clusters.id_bound() || !clusters.is_alive(id) {
+                    return Err(format!(
+                        "size class {n} lists cluster {id}, which is not alive"
+                    ));
+                }
+                if clusters.size(id) != n {
+                    return Err(format!(
+                        "cluster {id} of size {} filed under size {n}",
+                        clusters.size(id)
+                    ));
+                }
+                if !members.insert(id) {
+                    return Err(format!("cluster {id} filed twice"));
+                }
+                cat.filed[id as usize] = n;
+            }
+            if cat.classes.insert(n, Class { rate, members }).is_some() {
+                return Err(format!("size class {n} appears twice"));
+            }
+        }
+        for &id in clusters.alive() {
+            let n = clusters.size(id);
+            if state.physics.rate(n) > 0.0 && cat.filed[id as usize] != n {
+                return Err(format!(
+                    "cluster {id} of size {n} and positive rate is not filed"
+                ));
+            }
+        }
+        Ok(cat)
+    }
 }
 
 /// Event-driven engine state: the catalogue, the clock and the pending
@@ -175,6 +239,56 @@ impl Kmc {
     /// Replaces selection or clock by a deliberately wrong variant.
     pub fn set_variant(&mut self, variant: KmcVariant) {
         self.variant = variant;
+    }
+
+    /// An engine continuing exactly from saved parts: the catalogue in its
+    /// saved order ([`Catalogue::to_parts`]), the clock, the pending event
+    /// and the variant. Fails when the catalogue does not fit `state`.
+    pub fn restore(
+        state: &State,
+        time: f64,
+        next_event: Option<f64>,
+        catalogue: Vec<(usize, Vec<u32>)>,
+        variant: KmcVariant,
+    ) -> Result<Kmc, String> {
+        Ok(Kmc {
+            catalogue: Catalogue::from_parts(state, catalogue)?,
+            time,
+            next_event,
+            variant,
+        })
+    }
+
+    /// The selection/clock variant in force.
+    pub fn variant(&self) -> KmcVariant {
+        self.variant
+    }
+
+    /// Compares the incrementally kept catalogue with `state`: every living
+    /// cluster of positive rate filed once, under its current size, with the
+    /// rate of that size, and nothing else. O(N + id bound).
+    pub fn check_invariants(&self, state: &State) -> Result<(), String> {
+        let fresh = Catalogue::from_parts(state, self.catalogue.to_parts())?;
+        if fresh.filed != self.catalogue.filed {
+            let id = (0..fresh.filed.len().max(self.catalogue.filed.len()))
+                .find(|&i| fresh.filed.get(i) != self.catalogue.filed.get(i))
+                .unwrap_or(0);
+            return Err(format!(
+                "catalogue files cluster {id} under size {:?}, recomputed {:?}",
+                self.catalogue.filed.get(id),
+                fresh.filed.get(id)
+            ));
+        }
+        for (n, c) in &self.catalogue.classes {
+            if c.rate != state.physics.rate(*n) {
+                return Err(format!(
+                    "size class {n} has rate {}, recomputed {}",
+                    c.rate,
+                    state.physics.rate(*n)
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The pending next event time, if drawn.

@@ -96,6 +96,16 @@ impl AnyEngine {
         }
     }
 
+    /// Compares the engine's incremental bookkeeping with a recomputation
+    /// from `state` (the event-driven engine's rate catalogue; the sweep
+    /// engine keeps nothing between sweeps). Used by `--check-invariants`.
+    pub fn check_invariants(&self, state: &State) -> Result<(), String> {
+        match self {
+            AnyEngine::Kmc(e) => e.check_invariants(state),
+            AnyEngine::Sweep(_) => Ok(()),
+        }
+    }
+
     fn inner(&mut self) -> &mut dyn Engine {
         match self {
             AnyEngine::Kmc(e) => e,

@@ -1,8 +1,10 @@
-//! Input and output beyond the core: figures of the M9 observables
-//! ([`plot`]) and pictures of the lattice ([`snapshot`]).
+//! Input and output beyond the core: checkpoints ([`checkpoint`]), figures
+//! of the M9 observables ([`plot`]) and pictures of the lattice
+//! ([`snapshot`]).
 //!
-//! Both write plain files (PNG, SVG) and report failures through their own
-//! `thiserror` enums, which name the offending file.
+//! Each reports failures through its own `thiserror` enum, which names the
+//! offending file.
 
+pub mod checkpoint;
 pub mod plot;
 pub mod snapshot;

@@ -1,0 +1,582 @@
+//! Checkpoints: the whole simulation in one file, from which a run continues
+//! exactly (INTERFACE.md `checkpoint.<ext>`, `cellagg resume`).
+//!
+//! **Format** (version [`FORMAT_VERSION`], extension [`EXTENSION`]): one
+//! ASCII header line, then a JSON payload of exactly the announced length:
+//!
+//! ```text
+//! CELLAGG kind=checkpoint version=1 bytes=48213 crc32=1c291ca3\n
+//! {"written_by":"0.1.0","time_bits":...,"params":{...},...}
+//! ```
+//!
+//! `CELLAGG` marks a cellagg file, `kind` what it holds (only `checkpoint`
+//! is read here), `bytes` the payload length and `crc32` its CRC-32 (IEEE,
+//! lower-case hex). A file that lacks the header, has another kind, another
+//! version, fewer or more payload bytes, or a checksum mismatch is refused
+//! with a [`CheckpointError`] that says which. Files are written atomically
+//! (a temporary file in the same folder, synced, then renamed), so a killed
+//! run leaves either the previous checkpoint or the new one, never half of one.
+//!
+//! **Payload** ([`Checkpoint`]): the parameters, the physics variant, the
+//! counters, the RNG state, the clusters with their orders
+//! ([`ClustersParts`]: cell sites by cell id, each cluster's member list and
+//! the order of the living ids, because these orders decide which cluster and
+//! which cell a given random number picks), the engine and its state (for
+//! `kmc`: the rate catalogue's class and member orders and the pending next
+//! event), the clock, and the run's sample specification and checkpoint
+//! interval. Times are stored as IEEE-754 bit patterns (`time_bits`,
+//! `next_event_bits`; the pending event is `inf` when the total rate is
+//! zero), so they survive exactly. The energy field and the occupancy map
+//! are rebuilt from the cell sites (integer counts, so the rebuild equals the
+//! incremental field). The sweep engine is saved between sweeps, where it
+//! keeps nothing but its clock (in its `random` order the clock may be
+//! fractional).
+//!
+//! **Samples.** A checkpoint at time t is written after every sample at or
+//! before t (see [`crate::driver::run`]), so a resume takes the samples
+//! after t only, and [`carry_timeseries`] keeps the rows at or before t of
+//! the original `timeseries.csv` (dropping any written after the checkpoint,
+//! and any that the new schedule does not contain, e.g. the old t_max when a
+//! finished run is extended). The continued file is byte-identical to that
+//! of an uninterrupted run.
+//!
+//! **Restoring** ([`Checkpoint::restore`]) checks everything it rebuilds:
+//! parameter ranges, cluster tables, Moore-connectivity and separation of
+//! clusters ([`crate::state::State::check_invariants`]), the catalogue
+//! against the clusters, the clock. A file with a valid checksum but
+//! inconsistent content is refused, never a panic.
+//!
+//! Cost: O(n0) numbers in the payload (about 10-20 bytes per cell); reading
+//! and restoring is O(L^2 + n0).
+
+use crate::clusters::{Clusters, ClustersParts};
+use crate::driver::Simulation;
+use crate::energy::EnergyField;
+use crate::engine::kmc::{Kmc, KmcVariant};
+use crate::engine::sweep::Sweep;
+use crate::engine::{AnyEngine, Engine, EngineKind, SimRng};
+use crate::lattice::Lattice;
+use crate::params::Params;
+use crate::rules::{Physics, Variant};
+use crate::schedule::SampleSpec;
+use crate::state::{Counters, State};
+use serde::{Deserialize, Serialize};
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// First word of the header line of every cellagg data file.
+pub const MAGIC: &str = "CELLAGG";
+/// The `kind` of a checkpoint.
+pub const KIND: &str = "checkpoint";
+/// The payload format version written and read by this crate.
+pub const FORMAT_VERSION: u32 = 1;
+/// File extension of checkpoints.
+pub const EXTENSION: &str = "ckpt";
+/// Longest header line accepted, in bytes.
+const MAX_HEADER: usize = 256;
+
+/// `DIR/checkpoint.ckpt`: the checkpoint every run ends with.
+pub fn final_path(dir: &Path) -> PathBuf {
+    dir.join(format!("checkpoint.{EXTENSION}"))
+}
+
+/// `DIR/checkpoint-<t>.ckpt`: the periodic checkpoint of sweep time `t`.
+pub fn periodic_path(dir: &Path, t: u64) -> PathBuf {
+    dir.join(format!("checkpoint-{t}.{EXTENSION}"))
+}
+
+/// Why a checkpoint could not be read, written or restored.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: io::Error,
+    },
+    /// The file could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: io::Error,
+    },
+    /// No `CELLAGG` header: not a file written by cellagg.
+    #[error(
+        "not a cellagg checkpoint: the file does not start with a `{MAGIC} kind=...` header line"
+    )]
+    NotCellagg,
+    /// The header line is malformed or incomplete.
+    #[error(
+        "malformed header line {0:?}: expected `{MAGIC} kind={KIND} version=N bytes=N crc32=XXXXXXXX`"
+    )]
+    BadHeader(String),
+    /// A cellagg file of another kind.
+    #[error("wrong kind of file: a cellagg {found:?} file, not a {KIND:?} file")]
+    WrongKind {
+        /// The kind found.
+        found: String,
+    },
+    /// A format version this crate does not read.
+    #[error(
+        "unsupported checkpoint format version {found} (this cellagg {} reads version {FORMAT_VERSION})",
+        crate::output::VERSION
+    )]
+    Version {
+        /// The version found.
+        found: u32,
+    },
+    /// Fewer payload bytes than announced.
+    #[error("truncated: the header announces {expected} bytes of data but the file holds {found}")]
+    Truncated {
+        /// Announced length.
+        expected: u64,
+        /// Bytes present.
+        found: u64,
+    },
+    /// More payload bytes than announced.
+    #[error("corrupted: {extra} unexpected bytes after the end of the data")]
+    TrailingData {
+        /// Bytes beyond the announced length.
+        extra: u64,
+    },
+    /// The payload's CRC-32 differs from the header's.
+    #[error("corrupted: checksum mismatch (header crc32={expected:08x}, data crc32={found:08x})")]
+    Checksum {
+        /// From the header.
+        expected: u32,
+        /// Of the payload.
+        found: u32,
+    },
+    /// The payload is not a valid checkpoint document.
+    #[error("corrupted: the data cannot be decoded: {0}")]
+    Payload(String),
+    /// The payload decodes but does not describe a valid simulation.
+    #[error("inconsistent checkpoint: {0}")]
+    Inconsistent(String),
+}
+
+/// The engine part of a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum EngineCheckpoint {
+    /// The sweep engine, between sweeps: nothing beyond the clock.
+    Sweep,
+    /// The event-driven engine.
+    Kmc {
+        /// Bits of the pending next event's absolute time, if drawn.
+        next_event_bits: Option<u64>,
+        /// Size classes and their members, in catalogue order.
+        catalogue: Vec<(usize, Vec<u32>)>,
+        /// Selection/clock variant (faithful except in positive controls).
+        variant: KmcVariant,
+    },
+}
+
+/// Everything needed to continue a run exactly (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    /// Crate version that wrote the file (information only).
+    pub written_by: String,
+    /// Bits of the simulated time in sweeps (`f64::to_bits`).
+    pub time_bits: u64,
+    /// Every parameter; `t_max` is the run's current end.
+    pub params: Params,
+    /// Physics variant (faithful except in positive controls).
+    pub variant: Variant,
+    /// Action counters.
+    pub counters: Counters,
+    /// The random stream.
+    pub rng: SimRng,
+    /// Cells and clusters, orders included.
+    pub clusters: ClustersParts,
+    /// Engine and its state.
+    pub engine: EngineCheckpoint,
+    /// The run's sample times.
+    pub samples: SampleSpec,
+    /// The run's `--checkpoint-every`, if any.
+    pub checkpoint_every: Option<u64>,
+}
+
+impl Checkpoint {
+    /// Captures `sim` (at a safe point: between sweeps or events), with the
+    /// run settings a resume continues with.
+    pub fn capture(
+        sim: &Simulation,
+        samples: SampleSpec,
+        checkpoint_every: Option<u64>,
+    ) -> Checkpoint {
+        let engine = match &sim.engine {
+            AnyEngine::Sweep(_) => EngineCheckpoint::Sweep,
+            AnyEngine::Kmc(k) => EngineCheckpoint::Kmc {
+                next_event_bits: k.next_event().map(f64::to_bits),
+                catalogue: k.catalogue().to_parts(),
+                variant: k.variant(),
+            },
+        };
+        Checkpoint {
+            written_by: crate::output::VERSION.to_string(),
+            time_bits: sim.time().to_bits(),
+            params: sim.state.params.clone(),
+            variant: sim.state.physics.variant(),
+            counters: sim.state.counters,
+            rng: sim.rng.clone(),
+            clusters: sim.state.clusters.to_parts(),
+            engine,
+            samples,
+            checkpoint_every,
+        }
+    }
+
+    /// Simulated time in sweeps.
+    pub fn time(&self) -> f64 {
+        f64::from_bits(self.time_bits)
+    }
+
+    /// The engine that wrote it.
+    pub fn engine_kind(&self) -> EngineKind {
+        match self.engine {
+            EngineCheckpoint::Sweep => EngineKind::Sweep,
+            EngineCheckpoint::Kmc { .. } => EngineKind::Kmc,
+        }
+    }
+
+    /// Rebuilds the simulation, checking that the content is consistent.
+    pub fn restore(&self) -> Result<Simulation, CheckpointError> {
+        let bad = |m: String| CheckpointError::Inconsistent(m);
+        let params = self.params.clone();
+        params
+            .validate()
+            .map_err(|e| bad(format!("parameters: {e}")))?;
+        if self.clusters.cell_site.len() != params.n0 {
+            return Err(bad(format!(
+                "{} cells saved, but n0 = {}",
+                self.clusters.cell_site.len(),
+                params.n0
+            )));
+        }
+        let time = self.time();
+        // time < t_max + 1, written so that it also holds at t_max = 2^53.
+        if !(time.is_finite() && time >= 0.0 && time - (params.t_max as f64) < 1.0) {
+            return Err(bad(format!(
+                "time {time} sweeps is outside [0, t_max + 1) with t_max = {}",
+                params.t_max
+            )));
+        }
+        let zero_rng: SimRng =
+            serde_json::from_str(r#"{"s":[0,0,0,0]}"#).expect("a literal xoshiro state");
+        if self.rng == zero_rng {
+            return Err(bad("the random generator state is all zero".into()));
+        }
+        let lattice = Lattice::new(params.l, params.boundary);
+        let clusters = Clusters::from_parts(&lattice, self.clusters.clone())
+            .map_err(|e| bad(e.to_string()))?;
+        let mut energy = EnergyField::new(&lattice, params.neighbourhood, params.eps);
+        for &s in clusters.cell_sites() {
+            energy.add(&lattice, s);
+        }
+        let state = State {
+            physics: Physics::new(&params, self.variant),
+            params,
+            lattice,
+            clusters,
+            energy,
+            counters: self.counters,
+        };
+        state.check_invariants().map_err(|e| bad(e.to_string()))?;
+        let engine = match &self.engine {
+            EngineCheckpoint::Sweep => AnyEngine::Sweep(Sweep::new(&state, time)),
+            EngineCheckpoint::Kmc {
+                next_event_bits,
+                catalogue,
+                variant,
+            } => {
+                let next_event = next_event_bits.map(f64::from_bits);
+                if let Some(t) = next_event
+                    && (t.is_nan() || t < time)
+                {
+                    return Err(bad(format!(
+                        "pending event at t = {t} lies before the clock ({time})"
+                    )));
+                }
+                let kmc = Kmc::restore(&state, time, next_event, catalogue.clone(), *variant)
+                    .map_err(|e| bad(format!("rate catalogue: {e}")))?;
+                AnyEngine::Kmc(kmc)
+            }
+        };
+        debug_assert_eq!(engine.time().to_bits(), self.time_bits);
+        Ok(Simulation {
+            state,
+            rng: self.rng.clone(),
+            engine,
+        })
+    }
+
+    /// The file's bytes: header line and payload.
+    pub fn encode(&self) -> Vec<u8> {
+        let payload = serde_json::to_vec(self).expect("checkpoint data is plain JSON");
+        let crc = crc32fast::hash(&payload);
+        let mut out = format!(
+            "{MAGIC} kind={KIND} version={FORMAT_VERSION} bytes={} crc32={crc:08x}\n",
+            payload.len()
+        )
+        .into_bytes();
+        out.extend_from_slice(&payload);
+        out
+    }
+
+    /// Reads a whole file: header checks, checksum, payload.
+    pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
+        let payload = check_envelope(bytes)?;
+        Checkpoint::decode_payload(payload)
+    }
+
+    /// Decodes the JSON payload alone (no header, no checksum).
+    pub fn decode_payload(payload: &[u8]) -> Result<Checkpoint, CheckpointError> {
+        serde_json::from_slice(payload).map_err(|e| CheckpointError::Payload(e.to_string()))
+    }
+
+    /// Writes the checkpoint to `path` atomically.
+    pub fn write(&self, path: &Path) -> Result<(), CheckpointError> {
+        crate::output::write_atomic(path, &self.encode()).map_err(|source| CheckpointError::Write {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// Reads and decodes the checkpoint at `path` (not yet restored).
+    pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Checkpoint::decode(&bytes)
+    }
+}
+
+/// Checks the header line, the length and the checksum; returns the payload.
+fn check_envelope(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
+    let magic = format!("{MAGIC} ");
+    let prefix = &bytes[..bytes.len().min(magic.len())];
+    if !magic.as_bytes().starts_with(prefix) || bytes.is_empty() {
+        return Err(CheckpointError::NotCellagg);
+    }
+    let head = &bytes[..bytes.len().min(MAX_HEADER)];
+    let Some(end) = head.iter().position(|&b| b == b'\n') else {
+        return Err(CheckpointError::BadHeader(
+            String::from_utf8_lossy(head).into_owned(),
+        ));
+    };
+    let line = std::str::from_utf8(&head[..end]).map_err(|_| {
+        CheckpointError::BadHeader(String::from_utf8_lossy(&head[..end]).into_owned())
+    })?;
+    let payload = &bytes[end + 1..];
+    let malformed = || CheckpointError::BadHeader(line.to_string());
+    let mut words = line.split(' ');
+    if words.next() != Some(MAGIC) {
+        return Err(CheckpointError::NotCellagg);
+    }
+    let mut field = |key: &str| -> Result<&str, CheckpointError> {
+        words
+            .next()
+            .and_then(|w| w.strip_prefix(key))
+            .and_then(|w| w.strip_prefix('='))
+            .ok_or_else(malformed)
+    };
+    let kind = field("kind")?;
+    if kind != KIND {
+        return Err(CheckpointError::WrongKind {
+            found: kind.to_string(),
+        });
+    }
+    let version: u32 = field("version")?.parse().map_err(|_| malformed())?;
+    if version != FORMAT_VERSION {
+        return Err(CheckpointError::Version { found: version });
+    }
+    let len: u64 = field("bytes")?.parse().map_err(|_| malformed())?;
+    let crc_text = field("crc32")?;
+    if crc_text.len() != 8 {
+        return Err(malformed());
+    }
+    let crc = u32::from_str_radix(crc_text, 16).map_err(|_| malformed())?;
+    if words.next().is_some() {
+        return Err(malformed());
+    }
+    let found = payload.len() as u64;
+    if found < len {
+        return Err(CheckpointError::Truncated {
+            expected: len,
+            found,
+        });
+    }
+    if found > len {
+        return Err(CheckpointError::TrailingData { extra: found - len });
+    }
+    let actual = crc32fast::hash(payload);
+    if actual != crc {
+        return Err(CheckpointError::Checksum {
+            expected: crc,
+            found: actual,
+        });
+    }
+    Ok(payload)
+}
+
+/// What [`carry_timeseries`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Carried {
+    /// The original file was found; this many rows were kept.
+    Rows(usize),
+    /// No original `timeseries.csv` was found; the new file starts empty.
+    Missing,
+}
+
+/// Prepares `to_dir/timeseries.csv` for a resume at `time`: the header and
+/// the complete rows of `from_dir/timeseries.csv` whose `t` is at most
+/// `time` and belongs to the new sample schedule `times` (sorted), written
+/// atomically. `from_dir` and `to_dir` may be the same folder. Rows after
+/// `time` (written after the checkpoint by a run that was killed later) are
+/// dropped: the resumed run writes them again, identically.
+pub fn carry_timeseries(
+    from_dir: &Path,
+    to_dir: &Path,
+    time: f64,
+    times: &[u64],
+) -> io::Result<Carried> {
+    let from = from_dir.join("timeseries.csv");
+    let text = match std::fs::read(&from) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            let to = to_dir.join("timeseries.csv");
+            if to.exists() {
+                crate::output::write_atomic(&to, b"")?;
+            }
+            return Ok(Carried::Missing);
+        }
+        Err(e) => return Err(e),
+    };
+    let mut out: Vec<u8> = Vec::with_capacity(text.len());
+    let mut rows = 0;
+    let mut lines = text.split_inclusive(|&b| b == b'\n');
+    let mut t_column = None;
+    if let Some(header) = lines.next()
+        && header.ends_with(b"\n")
+    {
+        t_column = std::str::from_utf8(header)
+            .ok()
+            .and_then(|h| h.trim_end().split(',').position(|c| c == "t"));
+        if t_column.is_some() {
+            out.extend_from_slice(header);
+        }
+    }
+    if let Some(col) = t_column {
+        for line in lines {
+            if !line.ends_with(b"\n") {
+                break; // a partial last row
+            }
+            let t = std::str::from_utf8(line)
+                .ok()
+                .and_then(|l| l.trim_end().split(',').nth(col))
+                .and_then(|f| f.parse::<u64>().ok());
+            match t {
+                Some(t) if (t as f64) <= time => {
+                    if times.binary_search(&t).is_ok() {
+                        out.extend_from_slice(line);
+                        rows += 1;
+                    }
+                }
+                _ => break,
+            }
+        }
+    }
+    crate::output::write_atomic(&to_dir.join("timeseries.csv"), &out)?;
+    Ok(Carried::Rows(rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::EngineKind;
+
+    fn small(kind: EngineKind) -> Simulation {
+        let params = Params {
+            l: 16,
+            n0: 40,
+            t_max: 50,
+            ..Params::default()
+        };
+        let mut sim = Simulation::new(&params, kind).unwrap();
+        sim.advance(7.0);
+        sim
+    }
+
+    #[test]
+    fn round_trip_is_exact_for_both_engines() {
+        for kind in [EngineKind::Kmc, EngineKind::Sweep] {
+            let sim = small(kind);
+            let ck = Checkpoint::capture(&sim, SampleSpec::Lin(5), Some(10));
+            let bytes = ck.encode();
+            let back = Checkpoint::decode(&bytes).unwrap();
+            assert_eq!(back, ck);
+            let mut restored = back.restore().unwrap();
+            let mut original = sim.clone();
+            original.advance(30.0);
+            restored.advance(30.0);
+            assert_eq!(
+                Checkpoint::capture(&original, SampleSpec::Lin(5), None),
+                Checkpoint::capture(&restored, SampleSpec::Lin(5), None),
+                "{kind}"
+            );
+        }
+    }
+
+    #[test]
+    fn damaged_files_are_refused_with_the_reason() {
+        let bytes =
+            Checkpoint::capture(&small(EngineKind::Kmc), SampleSpec::Log(20), None).encode();
+        let err = |b: &[u8]| Checkpoint::decode(b).unwrap_err().to_string();
+        assert!(err(&bytes[..bytes.len() - 10]).contains("truncated"));
+        assert!(err(&bytes[..20]).contains("malformed header"));
+        assert!(err(b"").contains("not a cellagg checkpoint"));
+        assert!(err(b"{\"version\": 1}").contains("not a cellagg checkpoint"));
+        let mut flipped = bytes.clone();
+        let n = flipped.len();
+        flipped[n - 5] ^= 0x01;
+        assert!(err(&flipped).contains("checksum mismatch"));
+        let text = String::from_utf8(bytes.clone()).unwrap();
+        let other = text.replacen("version=1", "version=7", 1);
+        assert!(err(other.as_bytes()).contains("unsupported checkpoint format version 7"));
+        let other = text.replacen("kind=checkpoint", "kind=snapshot", 1);
+        assert!(err(other.as_bytes()).contains("wrong kind of file"));
+        let mut longer = bytes.clone();
+        longer.push(b'\n');
+        assert!(err(&longer).contains("unexpected bytes"));
+    }
+
+    #[test]
+    fn inconsistent_content_is_refused() {
+        let sim = small(EngineKind::Kmc);
+        let ck = Checkpoint::capture(&sim, SampleSpec::Log(20), None);
+        let mut moved = ck.clone();
+        // Move a cell onto another cell's site.
+        moved.clusters.cell_site[0] = moved.clusters.cell_site[1];
+        let e = moved.restore().unwrap_err().to_string();
+        assert!(e.contains("share site"), "{e}");
+        let mut wrong_n0 = ck.clone();
+        wrong_n0.params.n0 += 1;
+        assert!(wrong_n0.restore().is_err());
+        let mut late = ck.clone();
+        late.time_bits = 1000.0f64.to_bits();
+        assert!(late.restore().unwrap_err().to_string().contains("outside"));
+        let mut cat = ck.clone();
+        if let EngineCheckpoint::Kmc { catalogue, .. } = &mut cat.engine {
+            catalogue.clear();
+        }
+        let e = cat.restore().unwrap_err().to_string();
+        assert!(e.contains("not filed"), "{e}");
+    }
+}
