@@ -223,6 +223,83 @@ impl Catalogue {
         }
         Ok(())
     }
+
+    /// The size classes in catalogue order, each with its members in order
+    /// (checkpoints). Both orders decide which cluster a given random number
+    /// picks, so an exact continuation needs them; a fresh
+    /// [`Catalogue::build`] would in general order them differently.
+    pub fn to_parts(&self) -> Vec<(usize, Vec<u32>)> {
+        self.classes
+            .iter()
+            .map(|c| (c.n, c.members.clone()))
+            .collect()
+    }
+
+    /// Rebuilds a catalogue from [`Catalogue::to_parts`] for `state`, and
+    /// checks that it files exactly the living clusters of positive rate,
+    /// each under its size (rates are recomputed from `state.physics`).
+    /// O(N + id bound).
+    pub fn from_parts(state: &State, parts: Vec<(usize, Vec<u32>)>) -> Result<Catalogue, String> {
+        let clusters = &state.clusters;
+        let ids = clusters.id_bound();
+        let mut cat = Catalogue {
+            classes: Vec::with_capacity(parts.len()),
+            class_of_size: vec![NO_CLASS; clusters.cells() + 1],
+            filed: vec![0; ids],
+            slot: vec![0; ids],
+            total: 0.0,
+        };
+        for (n, members) in parts {
+            if members.is_empty() {
+                return Err(format!("size class {n} is empty"));
+            }
+            if n == 0 || n > clusters.cells() {
+                return Err(format!(
+                    "size class {n} is outside 1..={}",
+                    clusters.cells()
+                ));
+            }
+            let rate = state.physics.rate(n);
+            if rate <= 0.0 {
+                return Err(format!(
+                    "size class {n} has rate {rate}, so it cannot be filed"
+                ));
+            }
+            if cat.class_of_size[n] != NO_CLASS {
+                return Err(format!("size class {n} appears twice"));
+            }
+            for (i, &id) in members.iter().enumerate() {
+                if id as usize >= ids || !clusters.is_alive(id) {
+                    return Err(format!(
+                        "size class {n} lists cluster {id}, which is not alive"
+                    ));
+                }
+                if clusters.size(id) != n {
+                    return Err(format!(
+                        "cluster {id} of size {} filed under size {n}",
+                        clusters.size(id)
+                    ));
+                }
+                if cat.filed[id as usize] != 0 {
+                    return Err(format!("cluster {id} filed twice"));
+                }
+                cat.filed[id as usize] = n;
+                cat.slot[id as usize] = i as u32;
+            }
+            cat.class_of_size[n] = cat.classes.len() as u32;
+            cat.classes.push(Class { n, rate, members });
+        }
+        for &id in clusters.alive() {
+            let n = clusters.size(id);
+            if state.physics.rate(n) > 0.0 && cat.filed[id as usize] != n {
+                return Err(format!(
+                    "cluster {id} of size {n} and positive rate is not filed"
+                ));
+            }
+        }
+        cat.total = cat.fresh_total();
+        Ok(cat)
+    }
 }
 
 /// Event-driven engine state: the catalogue, the clock and the pending
@@ -260,6 +337,57 @@ impl Kmc {
     /// Replaces selection or clock by a deliberately wrong variant.
     pub fn set_variant(&mut self, variant: KmcVariant) {
         self.variant = variant;
+    }
+
+    /// An engine continuing exactly from saved parts: the catalogue in its
+    /// saved order ([`Catalogue::to_parts`]), the clock, the pending event
+    /// and the variant. Fails when the catalogue does not fit `state`.
+    pub fn restore(
+        state: &State,
+        time: f64,
+        next_event: Option<f64>,
+        catalogue: Vec<(usize, Vec<u32>)>,
+        variant: KmcVariant,
+    ) -> Result<Kmc, String> {
+        Ok(Kmc {
+            catalogue: Catalogue::from_parts(state, catalogue)?,
+            time,
+            next_event,
+            variant,
+        })
+    }
+
+    /// The selection/clock variant in force.
+    pub fn variant(&self) -> KmcVariant {
+        self.variant
+    }
+
+    /// Compares the incrementally kept catalogue with `state`: every living
+    /// cluster of positive rate filed once, under its current size, with the
+    /// rate of that size, and nothing else. O(N + id bound).
+    pub fn check_invariants(&self, state: &State) -> Result<(), String> {
+        let fresh = Catalogue::from_parts(state, self.catalogue.to_parts())?;
+        if fresh.filed != self.catalogue.filed {
+            let id = (0..fresh.filed.len().max(self.catalogue.filed.len()))
+                .find(|&i| fresh.filed.get(i) != self.catalogue.filed.get(i))
+                .unwrap_or(0);
+            return Err(format!(
+                "catalogue files cluster {id} under size {:?}, recomputed {:?}",
+                self.catalogue.filed.get(id),
+                fresh.filed.get(id)
+            ));
+        }
+        for c in &self.catalogue.classes {
+            if c.rate != state.physics.rate(c.n) {
+                return Err(format!(
+                    "size class {} has rate {}, recomputed {}",
+                    c.n,
+                    c.rate,
+                    state.physics.rate(c.n)
+                ));
+            }
+        }
+        self.catalogue.check_invariants().map_err(|e| e.0)
     }
 
     /// The pending next event time, if drawn.
