@@ -31,6 +31,8 @@
 //! assert_eq!(sim.state.clusters.cells(), 60); // cells are conserved
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//! cellagg: aggregation of randomly migrating cells on a non-adhesive surface
+//! (Mukhopadhyay & De), with a faithful sweep engine and an event-driven engine.
 
 pub mod clusters;
 pub mod deposit;

@@ -89,25 +89,54 @@ impl Serialize for CriticalSize {
 }
 
 impl<'de> Deserialize<'de> for CriticalSize {
+    /// Accepts an integer >= 1, or `"inf"` (also TOML's bare `inf`).
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Raw {
-            Int(i64),
-            Str(String),
+        struct Visitor;
+        const EXPECTED: &str = "an integer >= 1 or \"inf\"";
+        fn bad<E: serde::de::Error>(v: impl fmt::Display) -> E {
+            E::custom(format!("n_c = {v} is out of range: must be {EXPECTED}"))
         }
-        match Raw::deserialize(d)? {
-            Raw::Int(n) if n >= 1 => Ok(CriticalSize::Finite(n as u64)),
-            Raw::Int(n) => Err(serde::de::Error::custom(format!(
-                "n_c = {n} is invalid: must be an integer >= 1 or \"inf\""
-            ))),
-            Raw::Str(s) if s == "inf" => Ok(CriticalSize::Infinite),
-            Raw::Str(s) => Err(serde::de::Error::custom(format!(
-                "n_c = {s:?} is invalid: must be an integer >= 1 or \"inf\""
-            ))),
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = CriticalSize;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(EXPECTED)
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<CriticalSize, E> {
+                if v >= 1 {
+                    Ok(CriticalSize::Finite(v as u64))
+                } else {
+                    Err(bad(v))
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<CriticalSize, E> {
+                if v >= 1 {
+                    Ok(CriticalSize::Finite(v))
+                } else {
+                    Err(bad(v))
+                }
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<CriticalSize, E> {
+                if v == f64::INFINITY {
+                    Ok(CriticalSize::Infinite)
+                } else {
+                    Err(bad(v))
+                }
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<CriticalSize, E> {
+                if v == "inf" {
+                    Ok(CriticalSize::Infinite)
+                } else {
+                    Err(bad(format!("{v:?}")))
+                }
+            }
         }
+        d.deserialize_any(Visitor)
     }
 }
+
+/// Largest `t_max`: 2^53, so that every whole sweep time is exact as an
+/// `f64` (the engines' clocks).
+pub const MAX_T_MAX: u64 = 1 << 53;
 
 /// Every parameter of MODEL.md's table, validated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -189,12 +218,38 @@ pub enum ParamError {
     SetSyntax(String),
 }
 
-fn out_of_range(name: &'static str, value: impl fmt::Display, valid: impl Into<String>) -> ParamError {
+fn out_of_range(
+    name: &'static str,
+    value: impl fmt::Display,
+    valid: impl Into<String>,
+) -> ParamError {
     ParamError::OutOfRange {
         name,
         value: value.to_string(),
         valid: valid.into(),
     }
+}
+
+/// Prefixes a deserialisation message with the key (and value) that caused
+/// it, found by reading the keys one at a time (serde's messages do not name
+/// the field), and words Rust's type names for users.
+fn name_the_key(table: &toml::Table, message: &str) -> String {
+    let words = |m: &str| {
+        m.replace("expected usize", "expected a non-negative integer")
+            .replace("expected u64", "expected a non-negative integer")
+            .replace("expected f64", "expected a number")
+    };
+    for (key, value) in table {
+        let mut alone = toml::Table::new();
+        alone.insert(key.clone(), value.clone());
+        if let Err(e) = toml::Value::Table(alone).try_into::<Params>() {
+            if e.message().contains("out of range") {
+                return words(e.message());
+            }
+            return format!("{key} = {value}: {}", words(e.message()));
+        }
+    }
+    words(message)
 }
 
 impl Params {
@@ -226,15 +281,18 @@ impl Params {
         }
         for (i, e) in self.eps.iter().enumerate() {
             if !e.is_finite() {
-                return Err(out_of_range(
-                    ["eps[1]", "eps[2]", "eps[3]"][i],
-                    e,
-                    "finite",
-                ));
+                return Err(out_of_range(["eps[1]", "eps[2]", "eps[3]"][i], e, "finite"));
             }
         }
         if self.t_max == 0 {
             return Err(out_of_range("t_max", self.t_max, "t_max > 0"));
+        }
+        if self.t_max > MAX_T_MAX {
+            return Err(out_of_range(
+                "t_max",
+                self.t_max,
+                format!("t_max <= 2^53 = {MAX_T_MAX} (times must be exact in f64)"),
+            ));
         }
         if self.n_min < 2 {
             return Err(out_of_range("n_min", self.n_min, "n_min >= 2"));
@@ -247,10 +305,7 @@ impl Params {
     ///
     /// `--set` values are TOML values; a bare word such as `walls` is taken
     /// as a string, so `--set boundary=walls` works without quotes.
-    pub fn from_sources(
-        file: Option<(&str, &str)>,
-        sets: &[String],
-    ) -> Result<Params, ParamError> {
+    pub fn from_sources(file: Option<(&str, &str)>, sets: &[String]) -> Result<Params, ParamError> {
         let mut table = toml::Table::new();
         if let Some((name, text)) = file {
             table = text.parse::<toml::Table>().map_err(|e| ParamError::Parse {
@@ -272,7 +327,7 @@ impl Params {
             table.insert(key.to_string(), parsed);
         }
         let params: Params =
-            toml::Value::Table(table)
+            toml::Value::Table(table.clone())
                 .try_into()
                 .map_err(|e: toml::de::Error| ParamError::Parse {
                     source_name: match file {
@@ -280,7 +335,7 @@ impl Params {
                         Some((name, _)) => format!("{name} with --set"),
                         None => "--set".to_string(),
                     },
-                    message: e.message().to_string(),
+                    message: name_the_key(&table, e.message()),
                 })?;
         params.validate()?;
         Ok(params)
@@ -320,18 +375,29 @@ mod tests {
         assert_eq!(p.n0, 10);
         assert_eq!(p.boundary, Boundary::Walls);
         assert_eq!(p.n_c, CriticalSize::Infinite);
+        let p = Params::from_sources(Some(("f.toml", "n_c = \"inf\"")), &[]).unwrap();
+        assert_eq!(p.n_c, CriticalSize::Infinite);
+        let p = Params::from_sources(None, &["n_c=\"inf\"".into()]).unwrap();
+        assert_eq!(p.n_c, CriticalSize::Infinite);
     }
 
     #[test]
     fn errors_name_parameter_value_and_range() {
         let e = Params::from_sources(None, &["n0=50000".into()]).unwrap_err();
-        assert_eq!(e.to_string(), "n0 = 50000 is out of range: n0 <= L*L = 40000 (exceeds L*L)");
+        assert_eq!(
+            e.to_string(),
+            "n0 = 50000 is out of range: n0 <= L*L = 40000 (exceeds L*L)"
+        );
         let e = Params::from_sources(None, &["mu=1.5".into()]).unwrap_err();
         assert!(e.to_string().contains("mu = 1.5"), "{e}");
         let e = Params::from_sources(None, &["colour=3".into()]).unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");
         let e = Params::from_sources(None, &["n_c=0".into()]).unwrap_err();
         assert!(e.to_string().contains("n_c = 0"), "{e}");
+        let e = Params::from_sources(None, &["n_c=many".into()]).unwrap_err();
+        assert!(e.to_string().contains("n_c = \"many\""), "{e}");
+        let e = Params::from_sources(None, &["n_c=2.5".into()]).unwrap_err();
+        assert!(e.to_string().contains("n_c = 2.5"), "{e}");
         assert!(Params::from_sources(None, &["L".into()]).is_err());
     }
 }

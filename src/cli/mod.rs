@@ -2,7 +2,9 @@
 //! arguments into library types and calls the library.
 
 mod compare;
+mod resume;
 mod run;
+mod session;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +24,8 @@ enum Command {
     Run(run::RunArgs),
     /// Statistical comparison of the two engines: the validation suite.
     Compare(compare::CompareArgs),
+    /// Continue a run from a checkpoint (exactly, with the same engine).
+    Resume(resume::ResumeArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -34,5 +38,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Resume(args) => resume::resume(args),
     }
 }

@@ -69,7 +69,13 @@ pub trait Engine {
     fn time(&self) -> f64;
     /// Advances `state` until time `until` (sweeps, >= `time()`), calling
     /// `on_action` after every simulated action.
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached;
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached;
 }
 
 /// Either engine, chosen at run time.
@@ -87,6 +93,16 @@ impl AnyEngine {
         match kind {
             EngineKind::Kmc => AnyEngine::Kmc(kmc::Kmc::new(state, time)),
             EngineKind::Sweep => AnyEngine::Sweep(sweep::Sweep::new(state, time)),
+        }
+    }
+
+    /// Compares the engine's incremental bookkeeping with a recomputation
+    /// from `state` (the event-driven engine's rate catalogue; the sweep
+    /// engine keeps nothing between sweeps). Used by `--check-invariants`.
+    pub fn check_invariants(&self, state: &State) -> Result<(), String> {
+        match self {
+            AnyEngine::Kmc(e) => e.check_invariants(state),
+            AnyEngine::Sweep(_) => Ok(()),
         }
     }
 
@@ -111,7 +127,13 @@ impl Engine for AnyEngine {
             AnyEngine::Sweep(e) => e.time(),
         }
     }
-    fn advance(&mut self, state: &mut State, rng: &mut SimRng, until: f64, on_action: &mut OnAction<'_>) -> Reached {
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
         self.inner().advance(state, rng, until, on_action)
     }
 }
@@ -120,5 +142,7 @@ impl Engine for AnyEngine {
 /// rate (M8's absorbing case). O(N).
 pub fn is_absorbing(state: &State) -> bool {
     let c = &state.clusters;
-    c.alive().iter().all(|&id| state.physics.rate(c.size(id)) == 0.0)
+    c.alive()
+        .iter()
+        .all(|&id| state.physics.rate(c.size(id)) == 0.0)
 }
