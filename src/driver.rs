@@ -87,6 +87,42 @@ pub trait Observer {
     fn observe(&mut self, t: u64, sim: &Simulation) -> std::io::Result<()>;
 }
 
+/// An observer that fires only at its own subset of the run's stop times
+/// (for example the `--samples` schedule, when snapshots add other stops).
+pub struct AtTimes<O> {
+    times: std::collections::BTreeSet<u64>,
+    inner: O,
+}
+
+impl<O: Observer> AtTimes<O> {
+    /// `inner`, called only at `times`.
+    pub fn new(times: impl IntoIterator<Item = u64>, inner: O) -> Self {
+        AtTimes {
+            times: times.into_iter().collect(),
+            inner,
+        }
+    }
+}
+
+impl<O: Observer> Observer for AtTimes<O> {
+    fn observe(&mut self, t: u64, sim: &Simulation) -> std::io::Result<()> {
+        if self.times.contains(&t) {
+            self.inner.observe(t, sim)
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// The sorted union of sample times and extra stop times (snapshots,
+/// per-cluster tables), for [`run`].
+pub fn stop_times(samples: &[u64], extra: &[u64]) -> Vec<u64> {
+    let mut all: Vec<u64> = samples.iter().chain(extra).copied().collect();
+    all.sort_unstable();
+    all.dedup();
+    all
+}
+
 /// How [`run`] behaves besides sampling.
 #[derive(Default)]
 pub struct RunOptions<'a> {

@@ -1080,6 +1080,15 @@ impl Table {
 /// Errors in reading, in the `t` column or in the K fit are returned; an area
 /// fit that cannot run is recorded as [`AreaOutcome::Failed`].
 pub fn fit_dir(dir: &Path) -> Result<FitReport, FitError> {
+    fit_dir_window(dir, None).map(|(report, _)| report)
+}
+
+/// [`fit_dir`] with the K fit's window given (`None`: the default window),
+/// also returning the sample times of the file fitted.
+pub fn fit_dir_window(
+    dir: &Path,
+    k_window: Option<(f64, f64)>,
+) -> Result<(FitReport, Vec<f64>), FitError> {
     let ensemble = dir.join("ensemble.csv");
     let timeseries = dir.join("timeseries.csv");
     let (path, suffix) = if ensemble.is_file() {
@@ -1120,7 +1129,7 @@ pub fn fit_dir(dir: &Path) -> Result<FitReport, FitError> {
             row: 0,
         });
     }
-    let k = fit_k(t, n, None)?;
+    let k = fit_k(t, n, k_window)?;
     let outcome = |a: &[f64], column: &str| match fit_area(t, a, &k, None) {
         Ok(fit) => AreaOutcome::Fitted(fit),
         Err(e) => AreaOutcome::Failed {
@@ -1129,7 +1138,7 @@ pub fn fit_dir(dir: &Path) -> Result<FitReport, FitError> {
     };
     let area_perimeter = outcome(ap, &area_perimeter_column);
     let area_gyration = outcome(ag, &area_gyration_column);
-    Ok(FitReport {
+    let report = FitReport {
         source: path.display().to_string(),
         clusters_column,
         k,
@@ -1137,7 +1146,81 @@ pub fn fit_dir(dir: &Path) -> Result<FitReport, FitError> {
         area_perimeter_column,
         area_gyration,
         area_gyration_column,
-    })
+    };
+    Ok((report, t.to_vec()))
+}
+
+/// Points per decade of the `theory.csv` grid.
+pub const THEORY_POINTS_PER_DECADE: u32 = 40;
+
+/// The fitted curves on a fine logarithmic grid: rows `(t, N(t), A_P(t),
+/// A_g(t))` for t from `t_lo` to `t_hi` (both > 0, both included),
+/// [`THEORY_POINTS_PER_DECADE`] points per decade. N(t) is Eq. 3 with the
+/// fitted K; each area is Eq. 4 with its fitted tau_c and A_final from its
+/// anchor t0 on (NaN before t0, and everywhere when that fit failed).
+pub fn theory_curves(
+    report: &FitReport,
+    t_lo: f64,
+    t_hi: f64,
+) -> Result<Vec<[f64; 4]>, FitError> {
+    if !(t_lo > 0.0 && t_lo.is_finite() && t_hi.is_finite() && t_lo <= t_hi) {
+        return Err(FitError::BadWindow {
+            what: "theory curves",
+            lo: t_lo,
+            hi: t_hi,
+        });
+    }
+    let decades = (t_hi / t_lo).log10();
+    let steps = (decades * THEORY_POINTS_PER_DECADE as f64).ceil().max(1.0) as usize;
+    let mut grid: Vec<f64> = (0..=steps)
+        .map(|i| t_lo * 10f64.powf(decades * i as f64 / steps as f64))
+        .collect();
+    grid[0] = t_lo;
+    grid[steps] = t_hi;
+    grid.dedup();
+    let area = |outcome: &AreaOutcome| -> Result<Vec<f64>, FitError> {
+        let mut values = vec![f64::NAN; grid.len()];
+        if let AreaOutcome::Fitted(a) = outcome {
+            let from = grid.partition_point(|&t| t < a.t0);
+            let curve = a.curve(&grid[from..], &report.k)?;
+            values[from..].copy_from_slice(&curve);
+        }
+        Ok(values)
+    };
+    let ap = area(&report.area_perimeter)?;
+    let ag = area(&report.area_gyration)?;
+    Ok(grid
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| [t, report.k.n_at(t), ap[i], ag[i]])
+        .collect())
+}
+
+/// Writes `dir/theory.csv` (columns `t,clusters,area_perimeter,area_gyration`,
+/// empty cells where a curve is undefined; read by
+/// [`crate::io::plot::load_theory`]) from [`theory_curves`] over the positive
+/// sample times `times` of the data fitted, and returns its path.
+pub fn write_theory_csv(dir: &Path, report: &FitReport, times: &[f64]) -> Result<PathBuf, FitError> {
+    let path = dir.join("theory.csv");
+    let positive = times.iter().copied().filter(|&t| t > 0.0 && t.is_finite());
+    let t_lo = positive.clone().fold(f64::INFINITY, f64::min);
+    let t_hi = positive.fold(0.0, f64::max);
+    let mut text = String::from("t,clusters,area_perimeter,area_gyration\n");
+    if t_lo.is_finite() {
+        for row in theory_curves(report, t_lo, t_hi)? {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|v| if v.is_finite() { v.to_string() } else { String::new() })
+                .collect();
+            text.push_str(&cells.join(","));
+            text.push('\n');
+        }
+    }
+    fs::write(&path, text).map_err(|source| FitError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    Ok(path)
 }
 
 /// Writes `report` to `dir/fit.json` (pretty JSON) and returns that path.
@@ -1524,5 +1607,51 @@ mod tests {
         ));
         fs::remove_dir_all(&dir).unwrap();
         assert!(matches!(fit_dir(&dir), Err(FitError::NoInput { .. })));
+    }
+
+    #[test]
+    fn theory_csv_follows_the_fits_on_a_log_grid() {
+        let s = synthetic(5);
+        let dir = temp_dir("theory");
+        let mut text = String::from("t,clusters,area_perimeter,area_gyration\n");
+        for i in 0..s.t.len() {
+            text.push_str(&format!("{},{},{},{}\n", s.t[i], s.n[i], cell(s.ap[i]), cell(s.ag[i])));
+        }
+        fs::write(dir.join("timeseries.csv"), text).unwrap();
+        let (report, times) = fit_dir_window(&dir, None).unwrap();
+        assert_eq!(times, s.t);
+        let path = write_theory_csv(&dir, &report, &times).unwrap();
+        let table = Table::read(&path).unwrap();
+        assert_eq!(table.headers, ["t", "clusters", "area_perimeter", "area_gyration"]);
+        let t = table.column("t").unwrap();
+        // From the first positive sample (t = 1) to the last (4000), 40 per decade.
+        assert_eq!(t[0], 1.0);
+        assert_eq!(*t.last().unwrap(), 4000.0);
+        assert!(t.windows(2).all(|w| w[0] < w[1]));
+        let decades = 4000f64.log10();
+        assert_eq!(t.len(), (decades * THEORY_POINTS_PER_DECADE as f64).ceil() as usize + 1);
+        let n = table.column("clusters").unwrap();
+        for (&t, &n) in t.iter().zip(n) {
+            assert_relative_eq!(n, report.k.n_at(t), max_relative = 1e-12);
+        }
+        let AreaOutcome::Fitted(fit) = &report.area_perimeter else {
+            panic!("area fit failed");
+        };
+        let ap = table.column("area_perimeter").unwrap();
+        let from = t.partition_point(|&t| t < fit.t0);
+        assert!(from > 0 && ap[..from].iter().all(|v| v.is_nan()));
+        let curve = fit.curve(&t[from..], &report.k).unwrap();
+        for (a, b) in ap[from..].iter().zip(&curve) {
+            assert_relative_eq!(*a, *b, max_relative = 1e-12);
+        }
+        // The plot reads it back.
+        let theory = crate::io::plot::load_theory(&dir).unwrap().unwrap();
+        assert_eq!(theory.clusters.unwrap().len(), t.len());
+        assert_eq!(theory.area_perimeter.unwrap().len(), t.len() - from);
+        // A given K window is used and reported.
+        let (given, _) = fit_dir_window(&dir, Some((0.0, 100.0))).unwrap();
+        assert_eq!(given.k.window, (0.0, 100.0));
+        assert_eq!(given.k.window_source, WindowSource::Given);
+        fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,6 +1,10 @@
 //! Subcommands of the `cellagg` binary (INTERFACE.md). Each one parses its
 //! arguments into library types and calls the library.
 
+mod ensemble;
+mod fit;
+mod plot;
+mod records;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -19,6 +23,12 @@ pub struct Cli {
 enum Command {
     /// Run one trajectory.
     Run(run::RunArgs),
+    /// Run independent replicas in parallel and average them.
+    Ensemble(ensemble::EnsembleArgs),
+    /// Fit the theory curves (K; tau_c and A_final) to a run or ensemble.
+    Fit(fit::FitArgs),
+    /// Draw figures (PNG and SVG) of one or several output folders.
+    Plot(plot::PlotArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -30,5 +40,8 @@ pub struct UsageError(pub String);
 pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run(args),
+        Command::Ensemble(args) => ensemble::run(args),
+        Command::Fit(args) => fit::run(args),
+        Command::Plot(args) => plot::run(args),
     }
 }

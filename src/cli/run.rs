@@ -1,8 +1,10 @@
 //! `cellagg run`: one trajectory.
 
 use super::UsageError;
+use super::records::RecordArgs;
 use anyhow::Context;
-use cellagg::driver::{self, RunEnd, RunOptions, Simulation};
+use cellagg::driver::{self, AtTimes, Observer, RunEnd, RunOptions, Simulation};
+use cellagg::io::records::SizesObserver;
 use cellagg::engine::{Engine, EngineKind};
 use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
 use cellagg::params::Params;
@@ -68,7 +70,7 @@ pub struct OutputArgs {
     pub quiet: bool,
 }
 
-fn parse_samples(s: &str) -> Result<SampleSpec, String> {
+pub fn parse_samples(s: &str) -> Result<SampleSpec, String> {
     s.parse().map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
 }
 
@@ -82,6 +84,8 @@ pub struct RunArgs {
     pub params: ParamArgs,
     #[command(flatten)]
     pub output: OutputArgs,
+    #[command(flatten)]
+    pub records: RecordArgs,
     /// Output folder (created if missing).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -103,6 +107,7 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
+    args.records.check(params.t_max)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
     let started = Instant::now();
@@ -122,8 +127,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         notes: Vec::new(),
     };
     write_run_info(&args.out, &info)?;
-    let mut series = TimeseriesObserver::open(&args.out, false)
+    let series = TimeseriesObserver::open(&args.out, false)
         .with_context(|| format!("cannot write {}", args.out.join("timeseries.csv").display()))?;
+    let sizes = SizesObserver::open(&args.out, false)
+        .with_context(|| format!("cannot write {}", args.out.join("sizes.csv").display()))?;
+    // Samples go to timeseries.csv and sizes.csv; snapshots and per-cluster
+    // tables add stops of their own.
+    let mut series = AtTimes::new(times.iter().copied(), series);
+    let mut sizes = AtTimes::new(times.iter().copied(), sizes);
+    let mut records = args.records.observers(&args.out);
+    let stops = driver::stop_times(&times, &args.records.times());
+    let mut observers: Vec<&mut dyn Observer> = vec![&mut series, &mut sizes];
+    observers.extend(records.iter_mut().map(|o| o.as_mut() as &mut dyn Observer));
     let bar = progress_bar(params.t_max, args.output.quiet);
     let progress = |t: f64| bar.set_position(t as u64);
     let opts = RunOptions {
@@ -132,7 +147,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         progress: Some(&progress),
         progress_ticks: 200,
     };
-    let end = driver::run(&mut sim, &times, true, &mut [&mut series], &opts)?;
+    let end = driver::run(&mut sim, &stops, true, &mut observers, &opts)?;
     bar.finish_and_clear();
     info.status = match end {
         RunEnd::Finished => "finished".into(),

@@ -17,6 +17,9 @@
 //!   not a consistent embedding, so its position-based quantities (`rg2`, `rg`,
 //!   `centroid`, `d_mr`) are NaN and `spanning` is set. Its perimeter and bonds
 //!   are computed from the site set with wrapping and stay exact.
+//! - A site set that is not Moore-connected (impossible for a cluster of the
+//!   model; the `IgnoreVeto` positive control can produce one because it does
+//!   not relabel) is flagged `disconnected` and treated like a spanning one.
 //! - Moments are computed in exact integer arithmetic (i128) relative to the
 //!   first cell and divided once at the end, so `rg2`, the centroid and the
 //!   mass-radius counts are bit-for-bit invariant under translation of the
@@ -31,33 +34,21 @@
 //!   keeps the grid inside the body of the cluster, where m(r) has not started
 //!   to saturate at n. `d_mr` is the least-squares slope of ln m against ln r.
 //!
-//! Costs (n cells): a site-to-index hash map of n entries is built once per
-//! call; [`unwrap`], [`perimeter`] and [`bonds`] are O(n); [`cluster_shape`]
-//! is O(n log n) (a sort of squared distances for the mass-radius counts);
-//! [`fractal_dimension_ensemble`] is O(number of clusters). Nothing allocates
-//! O(L^2).
+//! Costs (n cells): O(n) for [`unwrap`], [`perimeter`] and [`bonds`], and
+//! O(n log n) for [`cluster_shape`] (a sort of squared distances for the
+//! mass-radius counts; O(1) for a single cell); [`fractal_dimension_ensemble`]
+//! is O(number of clusters). Membership queries go to a grid over the
+//! cluster's bounding box (on the torus in a frame shifted so that no cell
+//! lies on the lattice edge), which stays in cache however large the lattice
+//! is; a set that occupies every column or every row of the torus, or that is
+//! much sparser than its bounding box, uses a hash map of its sites instead.
+//! Working buffers are reused per thread. Nothing allocates O(L^2).
 
+use crate::lattice::Lattice;
+use crate::params::Boundary;
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::f64::consts::PI;
-
-/// The eight Moore offsets `(dx, dy)`.
-const MOORE: [(i32, i32); 8] = [
-    (1, 0),
-    (1, 1),
-    (0, 1),
-    (-1, 1),
-    (-1, 0),
-    (-1, -1),
-    (0, -1),
-    (1, -1),
-];
-
-/// The four von Neumann offsets (cell edges).
-const EDGES: [(i32, i32); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
-
-/// One offset of each pair `{d, -d}` of Moore offsets: visiting these from
-/// every cell counts each unordered contact exactly once (for L >= 3).
-const HALF_MOORE: [(i32, i32); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
 
 /// Fewest grid radii with m(r) > 0 for which [`ClusterShape::d_mr`] is fitted;
 /// with fewer it is NaN.
@@ -128,6 +119,14 @@ impl Geometry {
     }
 }
 
+impl From<&Lattice> for Geometry {
+    /// The geometry of the simulation's lattice (same side, same site
+    /// indexing `s = y * L + x`, torus for `periodic`, walls otherwise).
+    fn from(lattice: &Lattice) -> Self {
+        Geometry::new(lattice.side(), lattice.boundary() == Boundary::Periodic)
+    }
+}
+
 /// Unwrapped positions of a cluster's cells, see [`unwrap`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Unwrapped {
@@ -139,6 +138,11 @@ pub struct Unwrapped {
     /// The cluster wraps around the torus in some direction (some cell is
     /// reached with two different unwrapped positions). Always false on walls.
     pub spanning: bool,
+    /// Some cells cannot be reached from the first through Moore contacts
+    /// (impossible for a cluster of the model, M4; possible under the
+    /// `IgnoreVeto` positive control, which does not relabel). Unreached
+    /// cells keep their lattice coordinates.
+    pub disconnected: bool,
 }
 
 /// Site-to-position lookup for one cluster, built once per call.
@@ -168,90 +172,365 @@ impl SiteSet {
         self.index.get(&s).copied()
     }
 
-    fn contains(&self, s: u32) -> bool {
-        self.index.contains_key(&s)
-    }
 }
 
-/// Positions relative to the first cell, and the spanning flag.
+/// One offset of each pair `{d, -d}` of Moore offsets. For L >= 3 the Moore
+/// offset between two sites is unique, so looking in these four directions
+/// from every cell finds each contact exactly once.
+const HALF_MOORE: [(i32, i32); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
+
+/// The eight Moore offsets `(dx, dy)`.
+const MOORE: [(i32, i32); 8] = [
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+];
+
+/// Which [`MOORE`] offsets are edge (4-neighbour) offsets.
+const IS_EDGE: [bool; 8] = [true, false, true, false, true, false, true, false];
+
+/// "No cell" in the local grid.
+const EMPTY: u32 = u32::MAX;
+
+/// The local grid may hold at most this many entries per cell (plus
+/// [`GRID_SLACK`]) before a sparse site set goes to the hash-map path.
+const GRID_CELLS_PER_SITE: usize = 16;
+const GRID_SLACK: usize = 256;
+
+/// What a scan finds besides the positions it leaves in [`Buffers::rel`].
+struct Scan {
+    spanning: bool,
+    disconnected: bool,
+    perimeter: usize,
+    bonds: usize,
+}
+
+/// Working memory of the scans and the mass-radius counts, reused from one
+/// cluster to the next on each thread (every buffer is reset before use, so
+/// nothing carries over between calls).
+#[derive(Default)]
+struct Buffers {
+    /// Positions relative to the first cell, in the order of the sites.
+    rel: Vec<(i64, i64)>,
+    /// Lattice coordinates of the sites, then shifted ones.
+    xy: Vec<(i64, i64)>,
+    /// Column and row occupancy marks (length L) for the shift search.
+    marks: Vec<bool>,
+    /// The local grid (cluster bounding box with a margin of one site) and
+    /// each cell's index in it.
+    grid: Vec<u32>,
+    at: Vec<usize>,
+    /// Breadth-first walk.
+    seen: Vec<bool>,
+    queue: Vec<u32>,
+    /// Hash-map path: contacts `(i, j, k)` (cell j at `HALF_MOORE[k]` from
+    /// cell i) and the contact graph in compressed rows.
+    contacts: Vec<(u32, u32, u8)>,
+    start: Vec<u32>,
+    adj: Vec<(u32, i32, i32)>,
+    /// Squared distances of the mass-radius counts.
+    d2: Vec<i128>,
+}
+
+thread_local! {
+    static BUFFERS: RefCell<Buffers> = RefCell::default();
+}
+
+/// Runs `f` with this thread's buffers.
+fn with_buffers<T>(f: impl FnOnce(&mut Buffers) -> T) -> T {
+    BUFFERS.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut b) => f(&mut b),
+        // Only reachable if `f` itself re-entered this module.
+        Err(_) => f(&mut Buffers::default()),
+    })
+}
+
+/// A shift `c` such that no coordinate in `coords` (all in `0..l`) equals
+/// `c - 1 (mod l)`, so `(v - c) mod l` lies in `0..l-1` for all of them, or
+/// `None` when every line is occupied. Looks at most `coords.len() + 1` lines
+/// from the first coordinate on. O(n): `marks` (all false between calls) is
+/// set and cleared at the coordinates only.
+fn free_line(coords: impl Iterator<Item = i64> + Clone, l: i64, marks: &mut Vec<bool>) -> Option<i64> {
+    if marks.len() != l as usize {
+        marks.clear();
+        marks.resize(l as usize, false);
+    }
+    let mut first = None;
+    let mut count = 0i64;
+    for v in coords.clone() {
+        first.get_or_insert(v);
+        marks[v as usize] = true;
+        count += 1;
+    }
+    let free = first.and_then(|first| {
+        (1..=(count + 1).min(l))
+            .map(|k| (first + k) % l)
+            .find(|&c| !marks[c as usize])
+    });
+    for v in coords {
+        marks[v as usize] = false;
+    }
+    free.map(|c| (c + 1) % l)
+}
+
+/// Fast path: the cells in a local grid over their bounding box.
+///
+/// On the torus the coordinates are first shifted so that some column and
+/// some row hold no cell; then no Moore contact crosses the lattice edge in
+/// the shifted frame, the shifted coordinates are a consistent embedding
+/// (the set cannot span: winding around the torus needs a cell in every
+/// column or every row), and every membership query is a lookup in a small
+/// grid that stays in cache. Returns `None` (use [`scan_hashed`]) when every
+/// column or every row is occupied, or when the bounding box is much larger
+/// than the set.
 ///
 /// # Panics
-/// If the sites are not one Moore-connected set.
-fn unwrap_relative(geom: &Geometry, sites: &[u32], set: &SiteSet) -> (Vec<(i64, i64)>, bool) {
+/// On a site outside the lattice or a repeated site.
+fn scan_grid(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Option<Scan> {
     let n = sites.len();
-    let mut rel = vec![(0i64, 0i64); n];
-    if n == 0 {
-        return (rel, false);
+    let l = geom.l as i64;
+    buf.xy.clear();
+    for &s in sites {
+        assert!((s as usize) < geom.l * geom.l, "site {s} outside a {0}x{0} lattice", geom.l);
+        buf.xy.push(geom.xy(s));
     }
-    let mut seen = vec![false; n];
-    let mut queue = Vec::with_capacity(n);
-    seen[0] = true;
-    queue.push(0usize);
-    let mut head = 0;
-    let mut spanning = false;
-    while head < queue.len() {
-        let i = queue[head];
-        head += 1;
-        let (x, y) = rel[i];
-        for &(dx, dy) in &MOORE {
-            let Some(t) = geom.offset(sites[i], dx, dy) else {
-                continue;
-            };
-            let Some(j) = set.get(t) else {
-                continue;
-            };
-            let c = (x + dx as i64, y + dy as i64);
-            if seen[j] {
-                spanning |= rel[j] != c;
-            } else {
-                seen[j] = true;
-                rel[j] = c;
-                queue.push(j);
+    let bbox = |xy: &[(i64, i64)]| {
+        xy.iter().fold((i64::MAX, i64::MIN, i64::MAX, i64::MIN), |(a, b, c, d), &(x, y)| {
+            (a.min(x), b.max(x), c.min(y), d.max(y))
+        })
+    };
+    let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = bbox(&buf.xy);
+    // A contact crosses the periodic edge in x only if cells lie in both the
+    // first and the last column: only then shift (likewise in y).
+    if geom.periodic && ((x_lo == 0 && x_hi == l - 1) || (y_lo == 0 && y_hi == l - 1)) {
+        let cx = if x_lo == 0 && x_hi == l - 1 {
+            free_line(buf.xy.iter().map(|p| p.0), l, &mut buf.marks)?
+        } else {
+            0
+        };
+        let cy = if y_lo == 0 && y_hi == l - 1 {
+            free_line(buf.xy.iter().map(|p| p.1), l, &mut buf.marks)?
+        } else {
+            0
+        };
+        let wrap = |v: i64| if v < 0 { v + l } else { v };
+        for p in buf.xy.iter_mut() {
+            *p = (wrap(p.0 - cx), wrap(p.1 - cy));
+        }
+        (x_lo, x_hi, y_lo, y_hi) = bbox(&buf.xy);
+    }
+    let w = (x_hi - x_lo + 3) as usize;
+    let h = (y_hi - y_lo + 3) as usize;
+    if w * h > GRID_CELLS_PER_SITE * n + GRID_SLACK {
+        return None;
+    }
+    buf.grid.clear();
+    buf.grid.resize(w * h, EMPTY);
+    buf.at.clear();
+    for (i, &(x, y)) in buf.xy.iter().enumerate() {
+        let at = (y - y_lo + 1) as usize * w + (x - x_lo + 1) as usize;
+        assert!(buf.grid[at] == EMPTY, "site {} repeated in cluster", sites[i]);
+        buf.grid[at] = i as u32;
+        buf.at.push(at);
+    }
+    // One breadth-first walk over the grid, restarted from every cell not
+    // yet reached (which makes the set disconnected): each cell looks at its
+    // eight neighbours once, counting contacts (each seen from both ends)
+    // and the edges that face no cell (the perimeter).
+    let offsets = MOORE.map(|(dx, dy)| dx as isize + dy as isize * w as isize);
+    let grid = &buf.grid[..];
+    let at = &buf.at[..];
+    buf.seen.clear();
+    buf.seen.resize(n, false);
+    buf.queue.clear();
+    buf.queue.resize(n, 0);
+    let (seen, queue) = (&mut buf.seen[..], &mut buf.queue[..]);
+    let (mut contacts, mut perimeter, mut tail, mut roots) = (0usize, 0usize, 0usize, 0usize);
+    for root in 0..n {
+        if seen[root] {
+            continue;
+        }
+        roots += 1;
+        seen[root] = true;
+        queue[tail] = root as u32;
+        tail += 1;
+        let mut head = tail - 1;
+        while head < tail {
+            let a = at[queue[head] as usize] as isize;
+            head += 1;
+            for (d, &off) in offsets.iter().enumerate() {
+                let j = grid[(a + off) as usize];
+                if j == EMPTY {
+                    perimeter += usize::from(IS_EDGE[d]);
+                } else {
+                    contacts += 1;
+                    if !seen[j as usize] {
+                        seen[j as usize] = true;
+                        queue[tail] = j;
+                        tail += 1;
+                    }
+                }
             }
         }
     }
-    assert!(
-        queue.len() == n,
-        "cluster of {n} sites is not Moore-connected ({} reached)",
-        queue.len()
-    );
-    (rel, spanning)
+    let (x0, y0) = buf.xy[0];
+    buf.rel.clear();
+    buf.rel.extend(buf.xy.iter().map(|&(x, y)| (x - x0, y - y0)));
+    Some(Scan {
+        spanning: false,
+        disconnected: roots > 1,
+        perimeter,
+        bonds: contacts / 2,
+    })
 }
 
-/// Unwrapped positions of a cluster by breadth-first search through Moore
-/// contacts from its first cell, and whether it spans the torus. O(n).
+/// General path: membership from a hash map of the sites; the contacts (four
+/// queries per cell) give the bonds and the perimeter (`4 n - 2 x` edge
+/// contacts: every edge that does not face a cell of the set is perimeter,
+/// off-lattice sites included), and a breadth-first walk through the
+/// contacts from the first cell leaves the unwrapped positions relative to it
+/// in `buf.rel` and detects spanning (a cell reached with two different
+/// positions). When some cells are not reached the set is disconnected; the
+/// walk restarts from each unreached cell, which gets lattice coordinates
+/// relative to the first cell. O(n).
 ///
 /// # Panics
-/// If `sites` holds a site outside the lattice, a repeated site, or is not
-/// Moore-connected (a cluster is, by M4).
-pub fn unwrap(geom: &Geometry, sites: &[u32]) -> Unwrapped {
+/// On a site outside the lattice or a repeated site.
+fn scan_hashed(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Scan {
     let set = SiteSet::new(geom, sites);
-    let (rel, spanning) = unwrap_relative(geom, sites, &set);
+    let n = sites.len();
+    buf.contacts.clear();
+    let mut edge_contacts = 0usize;
+    for (i, &s) in sites.iter().enumerate() {
+        for (k, &(dx, dy)) in HALF_MOORE.iter().enumerate() {
+            if let Some(j) = geom.offset(s, dx, dy).and_then(|t| set.get(t)) {
+                buf.contacts.push((i as u32, j as u32, k as u8));
+                edge_contacts += usize::from(dx == 0 || dy == 0);
+            }
+        }
+    }
+    buf.start.clear();
+    buf.start.resize(n + 1, 0);
+    for &(i, j, _) in &buf.contacts {
+        buf.start[i as usize + 1] += 1;
+        buf.start[j as usize + 1] += 1;
+    }
+    for i in 0..n {
+        buf.start[i + 1] += buf.start[i];
+    }
+    buf.adj.clear();
+    buf.adj.resize(2 * buf.contacts.len(), (0, 0, 0));
+    // `queue` serves as the fill cursor of each row first.
+    buf.queue.clear();
+    buf.queue.extend_from_slice(&buf.start[..n]);
+    for &(i, j, k) in &buf.contacts {
+        let (dx, dy) = HALF_MOORE[k as usize];
+        let ci = &mut buf.queue[i as usize];
+        buf.adj[*ci as usize] = (j, dx, dy);
+        *ci += 1;
+        let cj = &mut buf.queue[j as usize];
+        buf.adj[*cj as usize] = (i, -dx, -dy);
+        *cj += 1;
+    }
+    buf.rel.clear();
+    buf.rel.resize(n, (0, 0));
+    buf.seen.clear();
+    buf.seen.resize(n, false);
+    let (mut spanning, mut disconnected) = (false, false);
     let (x0, y0) = sites.first().map_or((0, 0), |&s| geom.xy(s));
-    Unwrapped {
-        coords: rel.into_iter().map(|(x, y)| (x0 + x, y0 + y)).collect(),
+    for root in 0..n {
+        if buf.seen[root] {
+            continue;
+        }
+        if root > 0 {
+            disconnected = true;
+            let (x, y) = geom.xy(sites[root]);
+            buf.rel[root] = (x - x0, y - y0);
+        }
+        buf.seen[root] = true;
+        buf.queue.clear();
+        buf.queue.push(root as u32);
+        let mut head = 0;
+        while head < buf.queue.len() {
+            let i = buf.queue[head] as usize;
+            head += 1;
+            let (rx, ry) = buf.rel[i];
+            for e in buf.start[i]..buf.start[i + 1] {
+                let (j, dx, dy) = buf.adj[e as usize];
+                let j = j as usize;
+                let c = (rx + dx as i64, ry + dy as i64);
+                if buf.seen[j] {
+                    spanning |= buf.rel[j] != c;
+                } else {
+                    buf.seen[j] = true;
+                    buf.rel[j] = c;
+                    buf.queue.push(j as u32);
+                }
+            }
+        }
+    }
+    Scan {
         spanning,
+        disconnected,
+        perimeter: 4 * n - 2 * edge_contacts,
+        bonds: buf.contacts.len(),
     }
 }
 
-fn perimeter_in(geom: &Geometry, sites: &[u32], set: &SiteSet) -> usize {
-    sites
-        .iter()
-        .flat_map(|&s| EDGES.iter().map(move |&(dx, dy)| geom.offset(s, dx, dy)))
-        .filter(|t| !t.is_some_and(|t| set.contains(t)))
-        .count()
+/// Which path [`scan`] takes.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Path {
+    /// The local grid when it applies, else the hash map.
+    Auto,
+    /// Always the hash map (tests compare both paths).
+    #[cfg(test)]
+    Hashed,
 }
 
-fn bonds_in(geom: &Geometry, sites: &[u32], set: &SiteSet) -> usize {
-    sites
-        .iter()
-        .flat_map(|&s| {
-            HALF_MOORE
-                .iter()
-                .map(move |&(dx, dy)| geom.offset(s, dx, dy))
-        })
-        .filter(|t| t.is_some_and(|t| set.contains(t)))
-        .count()
+/// The scan of a non-empty site set: the local grid when it applies, else
+/// the hash map. Both give the same results (the hash-map walk finds the
+/// same positions relative to the first cell whenever the grid applies).
+fn scan(geom: &Geometry, sites: &[u32], buf: &mut Buffers, path: Path) -> Scan {
+    let grid = match path {
+        Path::Auto => scan_grid(geom, sites, buf),
+        #[cfg(test)]
+        Path::Hashed => None,
+    };
+    grid.unwrap_or_else(|| scan_hashed(geom, sites, buf))
+}
+
+/// Unwrapped positions of a cluster (through Moore contacts from its first
+/// cell), whether it spans the torus and whether some cells are not
+/// connected to the first (see [`Unwrapped`]). O(n).
+///
+/// # Panics
+/// If `sites` holds a site outside the lattice or a repeated site.
+pub fn unwrap(geom: &Geometry, sites: &[u32]) -> Unwrapped {
+    if sites.is_empty() {
+        return Unwrapped {
+            coords: Vec::new(),
+            spanning: false,
+            disconnected: false,
+        };
+    }
+    with_buffers(|buf| {
+        let sc = scan(geom, sites, buf, Path::Auto);
+        let (x0, y0) = geom.xy(sites[0]);
+        // Disconnected under the grid path: positions in the shifted frame;
+        // report the hash-map path's convention (lattice coordinates relative
+        // to the first cell for unreached cells) instead.
+        let sc = if sc.disconnected { scan_hashed(geom, sites, buf) } else { sc };
+        Unwrapped {
+            coords: buf.rel.iter().map(|&(x, y)| (x0 + x, y0 + y)).collect(),
+            spanning: sc.spanning,
+            disconnected: sc.disconnected,
+        }
+    })
 }
 
 /// Perimeter P: the number of cell edges (4-neighbour sides) that face a site
@@ -262,7 +541,10 @@ fn bonds_in(geom: &Geometry, sites: &[u32], set: &SiteSet) -> usize {
 /// # Panics
 /// If `sites` holds a site outside the lattice or a repeated site.
 pub fn perimeter(geom: &Geometry, sites: &[u32]) -> usize {
-    perimeter_in(geom, sites, &SiteSet::new(geom, sites))
+    if sites.is_empty() {
+        return 0;
+    }
+    with_buffers(|buf| scan(geom, sites, buf, Path::Auto).perimeter)
 }
 
 /// Compactness C_r: the number of unordered cell pairs of the cluster at
@@ -271,7 +553,10 @@ pub fn perimeter(geom: &Geometry, sites: &[u32]) -> usize {
 /// # Panics
 /// If `sites` holds a site outside the lattice or a repeated site.
 pub fn bonds(geom: &Geometry, sites: &[u32]) -> usize {
-    bonds_in(geom, sites, &SiteSet::new(geom, sites))
+    if sites.is_empty() {
+        return 0;
+    }
+    with_buffers(|buf| scan(geom, sites, buf, Path::Auto).bonds)
 }
 
 /// Area of the circle with perimeter `p`: A_P = P^2 / (4 pi).
@@ -307,6 +592,11 @@ pub struct ClusterShape {
     pub centroid: (f64, f64),
     /// The cluster wraps around the torus; see the module docs.
     pub spanning: bool,
+    /// The cells are not one Moore-connected set (never for a cluster of the
+    /// model; see [`Unwrapped::disconnected`]). Treated like `spanning`:
+    /// position-based values are NaN; perimeter and bonds are still those of
+    /// the site set.
+    pub disconnected: bool,
     /// Mass-radius dimension: slope of ln m(r) against ln r on the grid of the
     /// module docs. NaN when spanning or with fewer than
     /// [`MASS_RADIUS_MIN_POINTS`] grid radii.
@@ -314,6 +604,13 @@ pub struct ClusterShape {
 }
 
 impl ClusterShape {
+    /// Whether the position-based values (`rg`, `centroid`, `d_mr`, the
+    /// gyration area) are defined: neither spanning nor disconnected. Only
+    /// such clusters enter geometric averages.
+    pub fn embedded(&self) -> bool {
+        !self.spanning && !self.disconnected
+    }
+
     /// A_P = P^2 / (4 pi), see [`area_from_perimeter`].
     pub fn area_perimeter(&self) -> f64 {
         area_from_perimeter(self.perimeter)
@@ -384,17 +681,21 @@ fn ls_slope(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
 }
 
 /// D_mr from relative positions and their exact moments (see module docs).
-fn mass_radius_dimension(rel: &[(i64, i64)], mo: &Moments) -> f64 {
+fn mass_radius_dimension(rel: &[(i64, i64)], mo: &Moments, d2: &mut Vec<i128>) -> f64 {
     let n2 = mo.n * mo.n;
+    // The grid has r_hi = floor(sqrt(2) Rg) radii, at most: too few when
+    // r = MASS_RADIUS_MIN_POINTS is already beyond it (no need to count).
+    let r_min = MASS_RADIUS_MIN_POINTS as i128;
+    if r_min * r_min * n2 > 2 * mo.g {
+        return f64::NAN;
+    }
     // n^2 |p_i - centroid|^2, exact.
-    let mut d2: Vec<i128> = rel
-        .iter()
-        .map(|&(x, y)| {
-            let ex = mo.n * x as i128 - mo.sx;
-            let ey = mo.n * y as i128 - mo.sy;
-            ex * ex + ey * ey
-        })
-        .collect();
+    d2.clear();
+    d2.extend(rel.iter().map(|&(x, y)| {
+        let ex = mo.n * x as i128 - mo.sx;
+        let ey = mo.n * y as i128 - mo.sy;
+        ex * ex + ey * ey
+    }));
     d2.sort_unstable();
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     // Grid r = 1..=floor(sqrt(2) Rg): r^2 n^2 <= 2 n^2 Rg^2 = 2 g.
@@ -413,41 +714,74 @@ fn mass_radius_dimension(rel: &[(i64, i64)], mo: &Moments) -> f64 {
     ls_slope(&xs, &ys).map_or(f64::NAN, |(b, _)| b)
 }
 
-/// All geometric observables of one cluster. O(n log n).
+/// All geometric observables of one cluster. O(n log n), O(1) for a single
+/// cell.
+///
+/// A site set that is not Moore-connected (which no cluster of the model is,
+/// M4) does not panic: it is flagged `disconnected` and its position-based
+/// values are NaN, like a spanning cluster's.
 ///
 /// # Panics
-/// If `sites` is empty, holds a site outside the lattice or a repeated site, or
-/// is not Moore-connected (a cluster has at least one cell and is connected,
-/// by M4).
+/// If `sites` is empty, holds a site outside the lattice or a repeated site.
 pub fn cluster_shape(geom: &Geometry, sites: &[u32]) -> ClusterShape {
+    shape_by(geom, sites, Path::Auto)
+}
+
+fn shape_by(geom: &Geometry, sites: &[u32], path: Path) -> ClusterShape {
     assert!(!sites.is_empty(), "a cluster has at least one cell");
-    let set = SiteSet::new(geom, sites);
-    let (rel, spanning) = unwrap_relative(geom, sites, &set);
     let n = sites.len();
-    let perimeter = perimeter_in(geom, sites, &set);
-    let bonds = bonds_in(geom, sites, &set);
-    let bonds_normalized = if n >= 2 {
-        bonds as f64 / (n - 1) as f64
-    } else {
-        f64::NAN
-    };
-    let (rg2, centroid, d_mr) = if spanning {
-        (f64::NAN, (f64::NAN, f64::NAN), f64::NAN)
-    } else {
-        let mo = Moments::new(&rel);
-        let rg2 = mo.g as f64 / (mo.n * mo.n) as f64;
-        let (x0, y0) = geom.xy(sites[0]);
-        let wrap = |num: i128| {
-            if geom.periodic {
-                num.rem_euclid(mo.n * geom.l as i128)
-            } else {
-                num
-            }
+    if n == 1 {
+        assert!(
+            (sites[0] as usize) < geom.l * geom.l,
+            "site {} outside a {1}x{1} lattice",
+            sites[0],
+            geom.l
+        );
+        // L >= 3: the four edge neighbours are other sites (or off-lattice).
+        let (x, y) = geom.xy(sites[0]);
+        return ClusterShape {
+            n,
+            perimeter: 4,
+            rg2: 0.0,
+            rg: 0.0,
+            bonds: 0,
+            bonds_normalized: f64::NAN,
+            centroid: (x as f64, y as f64),
+            spanning: false,
+            disconnected: false,
+            d_mr: f64::NAN,
         };
-        let cx = wrap(mo.n * x0 as i128 + mo.sx) as f64 / mo.n as f64;
-        let cy = wrap(mo.n * y0 as i128 + mo.sy) as f64 / mo.n as f64;
-        (rg2, (cx, cy), mass_radius_dimension(&rel, &mo))
-    };
+    }
+    with_buffers(|buf| {
+        let Scan {
+            spanning,
+            disconnected,
+            perimeter,
+            bonds,
+        } = scan(geom, sites, buf, path);
+        let bonds_normalized = bonds as f64 / (n - 1) as f64;
+        let (rg2, centroid, d_mr) = if spanning || disconnected {
+            (f64::NAN, (f64::NAN, f64::NAN), f64::NAN)
+        } else {
+            let mo = Moments::new(&buf.rel);
+            let rg2 = mo.g as f64 / (mo.n * mo.n) as f64;
+            let (x0, y0) = geom.xy(sites[0]);
+            let wrap = |num: i128| {
+                if !geom.periodic {
+                    return num;
+                }
+                let modulus = mo.n * geom.l as i128;
+                // A 64-bit remainder when the operands fit (always, in practice).
+                match (i64::try_from(num), i64::try_from(modulus)) {
+                    (Ok(a), Ok(m)) => i128::from(a.rem_euclid(m)),
+                    _ => num.rem_euclid(modulus),
+                }
+            };
+            let cx = wrap(mo.n * x0 as i128 + mo.sx) as f64 / mo.n as f64;
+            let cy = wrap(mo.n * y0 as i128 + mo.sy) as f64 / mo.n as f64;
+            let d_mr = mass_radius_dimension(&buf.rel, &mo, &mut buf.d2);
+            (rg2, (cx, cy), d_mr)
+        };
     ClusterShape {
         n,
         perimeter,
@@ -457,8 +791,10 @@ pub fn cluster_shape(geom: &Geometry, sites: &[u32]) -> ClusterShape {
         bonds_normalized,
         centroid,
         spanning,
-        d_mr,
-    }
+            disconnected,
+            d_mr,
+        }
+    })
 }
 
 /// Ensemble fractal dimension from the scaling Rg ~ n^(1/D).
@@ -721,10 +1057,53 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "not Moore-connected")]
-    fn disconnected_sites_panic() {
-        let g = walls(10);
-        cluster_shape(&g, &[g.site(0, 0), g.site(2, 0)]);
+    fn disconnected_sites_are_flagged_not_panicking() {
+        for g in [walls(10), torus(10)] {
+            // Two cells two apart, and an L with a detached cell.
+            let pair = [g.site(0, 0), g.site(2, 0)];
+            let s = cluster_shape(&g, &pair);
+            assert!(s.disconnected && !s.spanning && !s.embedded());
+            assert_eq!((s.n, s.perimeter, s.bonds), (2, 8, 0));
+            assert_eq!(s.bonds_normalized, 0.0);
+            assert!(s.rg.is_nan() && s.rg2.is_nan() && s.d_mr.is_nan());
+            assert!(s.centroid.0.is_nan() && s.area_gyration().is_nan());
+            let mut cells = place(&g, &ell(), 3, 3);
+            cells.push(g.site(8, 8));
+            let s = cluster_shape(&g, &cells);
+            assert!(s.disconnected);
+            assert_eq!((s.perimeter, s.bonds), (12 + 4, 5));
+            let u = unwrap(&g, &pair);
+            assert!(u.disconnected && !u.spanning);
+            assert_eq!(u.coords, vec![(0, 0), (2, 0)]);
+        }
+        // A connected cluster is not flagged.
+        let g = torus(10);
+        let s = cluster_shape(&g, &place(&g, &ell(), 8, 8));
+        assert!(!s.disconnected && s.embedded());
+    }
+
+    /// The grid and hash-map paths agree on shapes across the periodic
+    /// edges, on walls, and on sets whose bounding box is too sparse for the
+    /// grid; sets occupying every column take the hash-map path.
+    #[test]
+    fn grid_and_hashed_paths_agree() {
+        let shapes = [square(4), chain(7), ell(), vec![(0, 0), (3, 0)], diagonal(5)];
+        for (g, offsets) in [(walls(16), vec![(3, 2), (0, 0)]), (torus(16), vec![(13, 2), (15, 15), (0, 14), (3, 3)])] {
+            for cells in &shapes {
+                for &(ox, oy) in &offsets {
+                    let sites = place(&g, cells, ox, oy);
+                    let a = shape_by(&g, &sites, Path::Auto);
+                    let b = shape_by(&g, &sites, Path::Hashed);
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"), "{cells:?} at {ox},{oy}");
+                }
+            }
+        }
+        // Sparse: two far-apart cells (disconnected); a ring (every column).
+        let g = torus(40);
+        let far = [g.site(0, 0), g.site(20, 20)];
+        assert_eq!(format!("{:?}", shape_by(&g, &far, Path::Auto)), format!("{:?}", shape_by(&g, &far, Path::Hashed)));
+        with_buffers(|buf| assert!(scan_grid(&g, &place(&g, &chain(40), 0, 3), buf).is_none()));
+        with_buffers(|buf| assert!(scan_grid(&g, &place(&g, &chain(39), 5, 3), buf).is_some()));
     }
 
     #[test]
@@ -852,6 +1231,8 @@ mod tests {
             let w = walls(64);
             let base = cluster_shape(&w, &place(&w, &cells, 30, 30));
             let moved = cluster_shape(&t, &place(&t, &cells, ox, oy));
+            let hashed = shape_by(&t, &place(&t, &cells, ox, oy), Path::Hashed);
+            prop_assert_eq!(format!("{:?}", moved), format!("{:?}", hashed));
             let (p, c, rg2) = reference(&cells);
             prop_assert_eq!(base.perimeter, p);
             prop_assert_eq!(base.bonds, c);

@@ -12,5 +12,6 @@
 //! Costs: each per-cluster observable is O(n) or O(n log n) in the cluster's
 //! size n and never allocates O(L^2) scratch space (see the submodules).
 
+pub mod census;
 pub mod geometry;
 pub mod series;

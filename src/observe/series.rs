@@ -4,14 +4,44 @@
 //! observables cost nothing between samples. Rows are written whole and
 //! flushed one at a time: a killed run leaves every row up to its last
 //! sample.
+//!
+//! Columns (INTERFACE.md names first, then additions), MODEL.md M9:
+//! - `t, clusters, largest, energy, moves, rolls`: time, N(t), largest
+//!   cluster, total pair energy, accepted translations and rolls.
+//! - `aggregates`: number of aggregates (n >= n_c, or n >= n_min when n_c is
+//!   `inf`; see [`super::census::is_aggregate`]).
+//! - `area_perimeter, area_gyration, bonds, bonds_normalized`: means over the
+//!   aggregates of A_P = P^2/(4 pi), A_g = 2 pi Rg^2, C_r and C_nr.
+//! - `fractal_dimension`: D_ens, 1 / slope of ln Rg against ln n over all
+//!   clusters with n >= n_min (not only aggregates; with the defaults
+//!   n_min = n_c the sets coincide), with `fractal_dimension_se` and the
+//!   number of clusters usable for it, `fractal_dimension_clusters` (the fit
+//!   needs 3).
+//! - `spanning`: aggregates left out of the geometric means because they wrap
+//!   around the torus (M1) or, under a positive-control variant only, are
+//!   not Moore-connected.
+//! - `size, perimeter, radius_gyration, d_mr`: means over aggregates of n, P,
+//!   Rg and D_mr.
+//! - `*_all`: the same means over all clusters; `spanning_all` counts all
+//!   flagged clusters and `disconnected` those of them that are not
+//!   connected.
+//!
+//! Geometric means (everything but `size`) run over the aggregates that are
+//! neither spanning nor disconnected, and skip undefined per-cluster values
+//! (C_nr of a single cell, D_mr of a cluster too small for its grid). A mean
+//! over an empty set is NaN, written `NaN`; so is D_ens when its fit cannot
+//! be made.
 
+use super::census::{Measured, census};
+use super::geometry::{ClusterShape, fractal_dimension_ensemble};
 use crate::state::State;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
-/// The columns of `timeseries.csv` (INTERFACE.md).
+/// The columns of `timeseries.csv` (INTERFACE.md, and the additions of the
+/// module docs). A flat record: every field is one numeric column.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Time in sweeps.
@@ -26,11 +56,158 @@ pub struct Sample {
     pub moves: u64,
     /// Accepted rolls, cumulative.
     pub rolls: u64,
+    /// Number of aggregates.
+    pub aggregates: usize,
+    /// Mean A_P = P^2 / (4 pi) over aggregates.
+    pub area_perimeter: f64,
+    /// Mean A_g = 2 pi Rg^2 over aggregates.
+    pub area_gyration: f64,
+    /// Mean C_r (Moore contacts) over aggregates.
+    pub bonds: f64,
+    /// Mean C_nr = C_r / (n - 1) over aggregates.
+    pub bonds_normalized: f64,
+    /// D_ens from ln Rg against ln n over the clusters with n >= n_min.
+    pub fractal_dimension: f64,
+    /// Aggregates left out of geometric means (spanning or disconnected).
+    pub spanning: usize,
+    /// Standard error of `fractal_dimension`.
+    pub fractal_dimension_se: f64,
+    /// Clusters usable for `fractal_dimension` (n >= n_min, finite Rg > 0).
+    pub fractal_dimension_clusters: usize,
+    /// Mean aggregate size (cells), spanning aggregates included.
+    pub size: f64,
+    /// Mean perimeter P over aggregates.
+    pub perimeter: f64,
+    /// Mean radius of gyration Rg over aggregates.
+    pub radius_gyration: f64,
+    /// Mean mass-radius dimension D_mr over aggregates.
+    pub d_mr: f64,
+    /// Mean A_P over all clusters.
+    pub area_perimeter_all: f64,
+    /// Mean A_g over all clusters.
+    pub area_gyration_all: f64,
+    /// Mean C_r over all clusters.
+    pub bonds_all: f64,
+    /// Mean C_nr over all clusters with n >= 2.
+    pub bonds_normalized_all: f64,
+    /// Clusters left out of geometric means (spanning or disconnected).
+    pub spanning_all: usize,
+    /// Mean cluster size, n0 / N.
+    pub size_all: f64,
+    /// Mean perimeter over all clusters.
+    pub perimeter_all: f64,
+    /// Mean Rg over all clusters.
+    pub radius_gyration_all: f64,
+    /// Mean D_mr over the clusters where it is defined.
+    pub d_mr_all: f64,
+    /// Clusters whose cells are not one Moore-connected set (0 for the
+    /// model; positive-control variants only).
+    pub disconnected: usize,
+}
+
+/// A running mean of finite values (NaN when there are none).
+#[derive(Default, Clone, Copy)]
+struct Mean {
+    sum: f64,
+    k: usize,
+}
+
+impl Mean {
+    #[inline]
+    fn add(&mut self, v: f64) {
+        if v.is_finite() {
+            self.sum += v;
+            self.k += 1;
+        }
+    }
+
+    fn get(self) -> f64 {
+        if self.k == 0 { f64::NAN } else { self.sum / self.k as f64 }
+    }
+}
+
+/// Means over one set of clusters, accumulated in one pass.
+#[derive(Default)]
+struct Means {
+    area_perimeter: Mean,
+    area_gyration: Mean,
+    bonds: Mean,
+    bonds_normalized: Mean,
+    flagged: usize,
+    count: usize,
+    size: Mean,
+    perimeter: Mean,
+    radius_gyration: Mean,
+    d_mr: Mean,
+}
+
+impl Means {
+    fn add(&mut self, s: &ClusterShape) {
+        self.count += 1;
+        self.size.add(s.n as f64);
+        if !s.embedded() {
+            self.flagged += 1;
+            return;
+        }
+        self.area_perimeter.add(s.area_perimeter());
+        self.area_gyration.add(s.area_gyration());
+        self.bonds.add(s.bonds as f64);
+        self.bonds_normalized.add(s.bonds_normalized);
+        self.perimeter.add(s.perimeter as f64);
+        self.radius_gyration.add(s.rg);
+        self.d_mr.add(s.d_mr);
+    }
 }
 
 impl Sample {
-    /// The observables of `state` at sample time `t`.
+    /// The columns that are NaN when their set of clusters is empty or their
+    /// fit cannot be made (`ensemble.csv` gives each a count `<column>_n`).
+    pub const MAY_BE_UNDEFINED: [&'static str; 17] = [
+        "area_perimeter",
+        "area_gyration",
+        "bonds",
+        "bonds_normalized",
+        "fractal_dimension",
+        "fractal_dimension_se",
+        "size",
+        "perimeter",
+        "radius_gyration",
+        "d_mr",
+        "area_perimeter_all",
+        "area_gyration_all",
+        "bonds_all",
+        "bonds_normalized_all",
+        "perimeter_all",
+        "radius_gyration_all",
+        "d_mr_all",
+    ];
+
+    /// The observables of `state` at sample time `t`. O(n0 log n0); see
+    /// [`census`].
     pub fn of(state: &State, t: u64) -> Sample {
+        let all = census(state);
+        Sample::from_census(state, t, &all)
+    }
+
+    /// The observables of `state` at time `t` from its already computed
+    /// census (so that observers sharing a sample time measure once).
+    pub fn from_census(state: &State, t: u64, all: &[Measured]) -> Sample {
+        let (mut a, mut b) = (Means::default(), Means::default());
+        let mut disconnected = 0;
+        for m in all {
+            b.add(&m.shape);
+            if m.aggregate {
+                a.add(&m.shape);
+            }
+            disconnected += usize::from(m.shape.disconnected);
+        }
+        let n_min = state.params.n_min;
+        let points: Vec<(usize, f64)> = all.iter().map(|m| (m.shape.n, m.shape.rg)).collect();
+        let usable = points
+            .iter()
+            .filter(|&&(n, rg)| n >= n_min && rg.is_finite() && rg > 0.0)
+            .count();
+        let dim = fractal_dimension_ensemble(&points, n_min);
         Sample {
             t,
             clusters: state.clusters.count(),
@@ -38,6 +215,29 @@ impl Sample {
             energy: state.energy.total(),
             moves: state.counters.moves,
             rolls: state.counters.rolls,
+            aggregates: a.count,
+            area_perimeter: a.area_perimeter.get(),
+            area_gyration: a.area_gyration.get(),
+            bonds: a.bonds.get(),
+            bonds_normalized: a.bonds_normalized.get(),
+            fractal_dimension: dim.map_or(f64::NAN, |d| d.d),
+            spanning: a.flagged,
+            fractal_dimension_se: dim.map_or(f64::NAN, |d| d.d_se),
+            fractal_dimension_clusters: usable,
+            size: a.size.get(),
+            perimeter: a.perimeter.get(),
+            radius_gyration: a.radius_gyration.get(),
+            d_mr: a.d_mr.get(),
+            area_perimeter_all: b.area_perimeter.get(),
+            area_gyration_all: b.area_gyration.get(),
+            bonds_all: b.bonds.get(),
+            bonds_normalized_all: b.bonds_normalized.get(),
+            spanning_all: b.flagged,
+            size_all: b.size.get(),
+            perimeter_all: b.perimeter.get(),
+            radius_gyration_all: b.radius_gyration.get(),
+            d_mr_all: b.d_mr.get(),
+            disconnected,
         }
     }
 }
@@ -78,5 +278,114 @@ impl CsvSeries {
         self.header_written = true;
         self.out.write_all(&bytes)?;
         self.out.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::{self, RunOptions};
+    use crate::engine::EngineKind;
+    use crate::ensemble::{Collect, Setup};
+    use crate::lattice::Lattice;
+    use crate::params::{Boundary, CriticalSize, Params};
+    use crate::rules::Variant;
+    use std::f64::consts::PI;
+
+    fn state(l: usize, cells: &[(i32, i32)]) -> State {
+        let params = Params {
+            l,
+            n0: cells.len(),
+            n_c: CriticalSize::Finite(10),
+            ..Params::default()
+        };
+        let lattice = Lattice::new(l, Boundary::Periodic);
+        let sites: Vec<u32> = cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
+        State::from_sites(params, lattice, &sites)
+    }
+
+    #[test]
+    fn hand_built_means() {
+        // Aggregates: a straight chain of 10 (P = 22, C_r = 9, Rg^2 = 99/12)
+        // and a ring of 20 around the torus of side 20 (spanning). Mobile: a
+        // single cell and a pair.
+        let mut cells: Vec<(i32, i32)> = (0..10).map(|x| (x, 2)).collect();
+        cells.extend((0..20).map(|x| (x, 10)));
+        cells.extend([(15, 15), (3, 16), (4, 16)]);
+        let s = Sample::of(&state(20, &cells), 7);
+        assert_eq!((s.t, s.clusters, s.largest, s.aggregates), (7, 4, 20, 2));
+        assert_eq!((s.spanning, s.spanning_all, s.disconnected), (1, 1, 0));
+        assert_eq!(s.size, 15.0);
+        assert_eq!(s.perimeter, 22.0);
+        assert_eq!(s.bonds, 9.0);
+        assert_eq!(s.bonds_normalized, 1.0);
+        assert!((s.area_perimeter - 22.0 * 22.0 / (4.0 * PI)).abs() < 1e-12);
+        assert!((s.radius_gyration - (99.0f64 / 12.0).sqrt()).abs() < 1e-12);
+        assert!((s.area_gyration - 2.0 * PI * 99.0 / 12.0).abs() < 1e-12);
+        // All clusters: the chain, the single cell (P = 4, C_r = 0, Rg = 0)
+        // and the pair (P = 6, C_r = 1, Rg = 1/2).
+        assert_eq!(s.perimeter_all, (22.0 + 4.0 + 6.0) / 3.0);
+        assert_eq!(s.bonds_all, (9.0 + 0.0 + 1.0) / 3.0);
+        assert_eq!(s.bonds_normalized_all, 1.0);
+        assert_eq!(s.size_all, 33.0 / 4.0);
+        assert!((s.radius_gyration_all - ((99.0f64 / 12.0).sqrt() + 0.5) / 3.0).abs() < 1e-12);
+        // Only the chain has n >= n_min with a finite Rg: no D_ens.
+        assert_eq!(s.fractal_dimension_clusters, 1);
+        assert!(s.fractal_dimension.is_nan() && s.fractal_dimension_se.is_nan());
+    }
+
+    /// Every column that can be NaN is listed in `MAY_BE_UNDEFINED`, and
+    /// every listed name is a column.
+    #[test]
+    fn undefined_columns_are_listed() {
+        let empty = Sample::of(&state(20, &[(1, 1)]), 0);
+        let names: Vec<String> = crate::ensemble::sample_columns(&empty).into_iter().map(|(n, _)| n).collect();
+        for name in Sample::MAY_BE_UNDEFINED {
+            assert!(names.iter().any(|n| n == name), "{name}");
+        }
+        // A ring around the torus alone: every geometric mean is empty.
+        let ring: Vec<(i32, i32)> = (0..20).map(|x| (x, 3)).collect();
+        for s in [empty, Sample::of(&state(20, &ring), 0)] {
+            for (name, v) in crate::ensemble::sample_columns(&s) {
+                assert!(v.is_finite() || Sample::MAY_BE_UNDEFINED.contains(&name.as_str()), "{name}");
+            }
+        }
+    }
+
+    #[test]
+    fn no_aggregates_gives_nan_means() {
+        let s = Sample::of(&state(20, &[(1, 1), (5, 5), (6, 5)]), 0);
+        assert_eq!(s.aggregates, 0);
+        for v in [s.area_perimeter, s.area_gyration, s.bonds, s.bonds_normalized, s.size, s.d_mr] {
+            assert!(v.is_nan());
+        }
+        assert!(s.bonds_all.is_finite());
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(&s).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        assert!(text.contains(",NaN,"), "{text}");
+    }
+
+    /// The positive control that ignores the connectivity veto leaves
+    /// clusters disconnected without relabelling; sampling must flag them,
+    /// not panic.
+    #[test]
+    fn ignore_veto_control_is_flagged_not_panicking() {
+        let params = Params {
+            l: 24,
+            n0: 150,
+            beta: 0.5,
+            t_max: 300,
+            ..Params::default()
+        };
+        let mut setup = Setup::faithful(params, EngineKind::Sweep);
+        setup.variant = Variant::IgnoreVeto;
+        let mut sim = setup.simulation(0).unwrap();
+        let mut collect = Collect::default();
+        let times: Vec<u64> = (0..=300).step_by(10).collect();
+        driver::run(&mut sim, &times, true, &mut [&mut collect], &RunOptions::default()).unwrap();
+        let flagged: usize = collect.0.iter().map(|s| s.disconnected).sum();
+        assert!(flagged > 0, "the control produced no disconnected cluster");
+        assert!(collect.0.iter().all(|s| s.spanning_all >= s.disconnected));
     }
 }

@@ -1,0 +1,143 @@
+//! The clusters of a [`State`] measured at one sample time: each cluster's
+//! [`ClusterShape`] (MODEL.md M9), whether it is an aggregate and whether it
+//! can still translate, and the size distribution.
+//!
+//! Role: the bridge between the simulation state and the pure per-cluster
+//! functions of [`super::geometry`]. It reads the state only; it is called by
+//! observers at sample times, never by an engine.
+//!
+//! Conventions:
+//! - An *aggregate* is a cluster with n >= n_c, or n >= n_min when n_c is
+//!   `inf` (MODEL.md M9); see [`is_aggregate`].
+//! - A cluster is *mobile* when it may still translate (n < n_c, M6), the
+//!   convention of the snapshot pictures.
+//! - Clusters are listed in increasing id order (ids are stable, M4), so
+//!   every table derived from a census is deterministic.
+//!
+//! Cost: O(n0 log n0) per census in the worst case: the cells are visited
+//! once (a cluster of n cells costs O(n log n), a single cell O(1); see
+//! [`super::geometry`]).
+
+use super::geometry::{ClusterShape, Geometry, cluster_shape};
+use crate::params::{CriticalSize, Params};
+use crate::state::State;
+
+/// One cluster at a sample time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measured {
+    /// Cluster id (stable across the run).
+    pub id: u32,
+    /// n >= n_c (or n >= n_min when n_c is `inf`).
+    pub aggregate: bool,
+    /// The cluster may still translate (n < n_c).
+    pub mobile: bool,
+    /// Its geometric observables.
+    pub shape: ClusterShape,
+}
+
+/// Whether a cluster of `n` cells is an aggregate under `params` (MODEL.md M9).
+pub fn is_aggregate(params: &Params, n: usize) -> bool {
+    match params.n_c {
+        CriticalSize::Finite(nc) => n as u64 >= nc,
+        CriticalSize::Infinite => n >= params.n_min,
+    }
+}
+
+/// Every living cluster of `state`, measured, in increasing id order.
+pub fn census(state: &State) -> Vec<Measured> {
+    let c = &state.clusters;
+    let geom = Geometry::from(&state.lattice);
+    let mut ids: Vec<u32> = c.alive().iter().copied().collect();
+    ids.sort_unstable();
+    let mut sites = Vec::new();
+    ids.into_iter()
+        .map(|id| {
+            let members = c.members(id);
+            sites.clear();
+            sites.extend(members.iter().map(|&cell| c.site_of(cell)));
+            let shape = cluster_shape(&geom, &sites);
+            let n = members.len();
+            Measured {
+                id,
+                aggregate: is_aggregate(&state.params, n),
+                mobile: state.params.n_c.allows(n),
+                shape,
+            }
+        })
+        .collect()
+}
+
+/// The size distribution: `(size, number of clusters of that size)` for
+/// every size present, in increasing size. O(N log N) in the number of
+/// clusters N.
+pub fn size_histogram(state: &State) -> Vec<(usize, usize)> {
+    let c = &state.clusters;
+    let mut sizes: Vec<usize> = c.alive().iter().map(|&id| c.size(id)).collect();
+    sizes.sort_unstable();
+    let mut hist: Vec<(usize, usize)> = Vec::new();
+    for n in sizes {
+        match hist.last_mut() {
+            Some((m, k)) if *m == n => *k += 1,
+            _ => hist.push((n, 1)),
+        }
+    }
+    hist
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::Lattice;
+    use crate::observe::geometry::cluster_shape;
+    use crate::params::Boundary;
+
+    fn state(l: usize, boundary: Boundary, cells: &[(i32, i32)], n_c: CriticalSize) -> State {
+        let params = Params {
+            l,
+            n0: cells.len(),
+            n_c,
+            boundary,
+            ..Params::default()
+        };
+        let lattice = Lattice::new(l, boundary);
+        let sites: Vec<u32> = cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
+        State::from_sites(params, lattice, &sites)
+    }
+
+    #[test]
+    fn census_matches_hand_built_shapes() {
+        // A 4x4 square across the periodic corner, a chain of 3, a single cell.
+        let mut cells = Vec::new();
+        for dy in 0..4 {
+            for dx in 0..4 {
+                cells.push(((18 + dx) % 20, (19 + dy) % 20));
+            }
+        }
+        cells.extend([(5, 5), (6, 5), (7, 5), (10, 12)]);
+        let st = state(20, Boundary::Periodic, &cells, CriticalSize::Finite(10));
+        let got = census(&st);
+        assert_eq!(got.len(), 3);
+        let geom = Geometry::from(&st.lattice);
+        for m in &got {
+            let sites: Vec<u32> = st.clusters.members(m.id).iter().map(|&c| st.clusters.site_of(c)).collect();
+            assert_eq!(format!("{:?}", m.shape), format!("{:?}", cluster_shape(&geom, &sites)));
+            assert_eq!(m.aggregate, m.shape.n >= 10);
+            assert_eq!(m.mobile, m.shape.n < 10);
+        }
+        let square = got.iter().find(|m| m.shape.n == 16).unwrap();
+        assert_eq!((square.shape.perimeter, square.shape.bonds), (16, 42));
+        assert!(!square.shape.spanning);
+        assert_eq!(size_histogram(&st), vec![(1, 1), (3, 1), (16, 1)]);
+        // Ids increase.
+        assert!(got.windows(2).all(|w| w[0].id < w[1].id));
+    }
+
+    #[test]
+    fn aggregates_with_infinite_critical_size_use_n_min() {
+        let st = state(10, Boundary::Walls, &[(1, 1)], CriticalSize::Infinite);
+        assert!(!is_aggregate(&st.params, 9));
+        assert!(is_aggregate(&st.params, 10));
+        let m = census(&st)[0];
+        assert!(m.mobile && !m.aggregate);
+    }
+}
