@@ -3,6 +3,10 @@
 
 mod compare;
 mod resume;
+mod ensemble;
+mod fit;
+mod plot;
+mod records;
 mod run;
 mod session;
 
@@ -26,6 +30,12 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Continue a run from a checkpoint (exactly, with the same engine).
     Resume(resume::ResumeArgs),
+    /// Run independent replicas in parallel and average them.
+    Ensemble(ensemble::EnsembleArgs),
+    /// Fit the theory curves (K; tau_c and A_final) to a run or ensemble.
+    Fit(fit::FitArgs),
+    /// Draw figures (PNG and SVG) of one or several output folders.
+    Plot(plot::PlotArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -39,5 +49,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Resume(args) => resume::resume(args),
+        Command::Ensemble(args) => ensemble::run(args),
+        Command::Fit(args) => fit::run(args),
+        Command::Plot(args) => plot::run(args),
     }
 }

@@ -1,9 +1,11 @@
 //! `cellagg run`: one trajectory.
 
+use super::records::RecordArgs;
 use super::{UsageError, session};
 use anyhow::Context;
-use cellagg::driver::{self, Checkpoints, RunOptions, Simulation};
+use cellagg::driver::{self, AtTimes, Checkpoints, Observer, RunOptions, Simulation};
 use cellagg::engine::EngineKind;
+use cellagg::io::records::SizesObserver;
 use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
 use cellagg::params::Params;
 use cellagg::schedule::SampleSpec;
@@ -74,7 +76,7 @@ pub struct OutputArgs {
     pub quiet: bool,
 }
 
-fn parse_samples(s: &str) -> Result<SampleSpec, String> {
+pub fn parse_samples(s: &str) -> Result<SampleSpec, String> {
     s.parse()
         .map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
 }
@@ -89,6 +91,8 @@ pub struct RunArgs {
     pub params: ParamArgs,
     #[command(flatten)]
     pub output: OutputArgs,
+    #[command(flatten)]
+    pub records: RecordArgs,
     /// Output folder (created if missing).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -117,6 +121,7 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
     session::check_limits(args.output.samples, params.t_max, args.checkpoint_every)?;
+    args.records.check(params.t_max)?;
     let stop = session::install_signal_handlers()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
@@ -137,8 +142,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         notes: Vec::new(),
     };
     write_run_info(&args.out, &info)?;
-    let mut series = TimeseriesObserver::open(&args.out, false)
+    let series = TimeseriesObserver::open(&args.out, false)
         .with_context(|| format!("cannot write {}", args.out.join("timeseries.csv").display()))?;
+    let sizes = SizesObserver::open(&args.out, false)
+        .with_context(|| format!("cannot write {}", args.out.join("sizes.csv").display()))?;
+    // Samples go to timeseries.csv and sizes.csv; snapshots and per-cluster
+    // tables add stops of their own.
+    let mut series = AtTimes::new(times.iter().copied(), series);
+    let mut sizes = AtTimes::new(times.iter().copied(), sizes);
+    let mut records = args.records.observers(&args.out);
+    let stops = driver::stop_times(&times, &args.records.times());
+    let mut observers: Vec<&mut dyn Observer> = vec![&mut series, &mut sizes];
+    observers.extend(records.iter_mut().map(|o| o.as_mut() as &mut dyn Observer));
     let bar = progress_bar(params.t_max, args.output.quiet);
     let progress = |t: f64| bar.set_position(t as u64);
     let save = session::periodic_saver(&args.out, args.output.samples, args.checkpoint_every);
@@ -151,9 +166,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             .checkpoint_every
             .map(|every| Checkpoints { every, save: &save }),
     };
-    let end = driver::run(&mut sim, &times, true, &mut [&mut series], &opts)?;
+    let end = driver::run(&mut sim, &stops, true, &mut observers, &opts)?;
     bar.finish_and_clear();
-    drop(series);
+    drop(observers);
+    drop((series, sizes, records));
     session::finish(
         &args.out,
         &sim,
