@@ -27,13 +27,22 @@ fn run_with(spec: SampleSpec) -> ReplicaRecord {
     let times = spec.times(setup.params.t_max);
     let mut sim = setup.simulation(0).expect("default parameters are valid");
     let mut record = ReplicaRecord::default();
-    driver::run(&mut sim, &times, true, &mut [&mut record], &RunOptions::default()).expect("in memory");
+    driver::run(
+        &mut sim,
+        &times,
+        true,
+        &mut [&mut record],
+        &RunOptions::default(),
+    )
+    .expect("in memory");
     record
 }
 
 fn default_run(c: &mut Criterion) {
     let mut group = c.benchmark_group("default_run");
-    group.sample_size(10).measurement_time(Duration::from_secs(12));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(12));
     for spec in ["lin:4000", "log:20"] {
         let spec: SampleSpec = spec.parse().expect("valid spec");
         group.bench_with_input(BenchmarkId::new("kmc", spec), &spec, |b, &spec| {

@@ -9,11 +9,10 @@ use std::process::{Command, Output};
 const SMALL: [&str; 6] = ["--set", "L=40", "--set", "n0=160", "--t-max", "300"];
 
 fn cellagg(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_cellagg"))
+    Command::new(env!("CARGO_BIN_EXE_cellagg"))
         .args(args)
         .output()
-        .expect("the binary runs");
-    out
+        .expect("the binary runs")
 }
 
 fn ok(args: &[&str]) -> Output {
@@ -27,7 +26,8 @@ fn ok(args: &[&str]) -> Output {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cellagg-observables-{name}-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("cellagg-observables-{name}-{}", std::process::id()));
     let _ = fs::remove_dir_all(&dir);
     fs::create_dir_all(&dir).unwrap();
     dir
@@ -47,7 +47,10 @@ fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             if path.is_dir() {
                 stack.push(path);
             } else {
-                out.insert(path.strip_prefix(dir).unwrap().to_path_buf(), fs::read(&path).unwrap());
+                out.insert(
+                    path.strip_prefix(dir).unwrap().to_path_buf(),
+                    fs::read(&path).unwrap(),
+                );
             }
         }
     }
@@ -77,7 +80,16 @@ fn png_size(path: &Path) -> (u32, u32) {
 #[test]
 fn run_writes_observables_sizes_tables_and_snapshots() {
     let dir = temp_dir("run");
-    let mut args = vec!["run", "-q", "--out", s(&dir), "--snapshots", "0,150,300", "--clusters-at", "150,300"];
+    let mut args = vec![
+        "run",
+        "-q",
+        "--out",
+        s(&dir),
+        "--snapshots",
+        "0,150,300",
+        "--clusters-at",
+        "150,300",
+    ];
     args.extend(SMALL);
     ok(&args);
 
@@ -105,7 +117,10 @@ fn run_writes_observables_sizes_tables_and_snapshots() {
         "bonds_normalized_all",
         "disconnected",
     ] {
-        assert!(headers.iter().any(|h| h == column), "timeseries.csv lacks {column}");
+        assert!(
+            headers.iter().any(|h| h == column),
+            "timeseries.csv lacks {column}"
+        );
     }
     let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
     // Sample times are log:20 (with 0 and t_max), not the snapshot times.
@@ -133,7 +148,13 @@ fn run_writes_observables_sizes_tables_and_snapshots() {
     // The per-cluster tables: at t = 150 (not a sample time) and at t = 300,
     // one row per cluster.
     let (_, at150) = read_csv(&dir.join("clusters-150.csv"));
-    assert_eq!(at150.iter().map(|r| r[1].parse::<u64>().unwrap()).sum::<u64>(), 160);
+    assert_eq!(
+        at150
+            .iter()
+            .map(|r| r[1].parse::<u64>().unwrap())
+            .sum::<u64>(),
+        160
+    );
     let (h, table) = read_csv(&dir.join("clusters-300.csv"));
     assert_eq!(h[..4], ["id", "size", "aggregate", "mobile"]);
     assert!(h.iter().any(|c| c == "centroid_x") && h.iter().any(|c| c == "d_mr"));
@@ -159,14 +180,27 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
     let root = temp_dir("ensemble");
     let (one, two) = (root.join("t1"), root.join("t2"));
     for (dir, threads) in [(&one, "1"), (&two, "2")] {
-        let mut args = vec!["ensemble", "-q", "--replicas", "4", "--threads", threads, "--out", s(dir)];
+        let mut args = vec![
+            "ensemble",
+            "-q",
+            "--replicas",
+            "4",
+            "--threads",
+            threads,
+            "--out",
+            s(dir),
+        ];
         args.extend(SMALL);
         ok(&args);
     }
     let (a, b) = (files(&one), files(&two));
     assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
     for (path, bytes) in &a {
-        assert!(bytes == &b[path], "{} differs between 1 and 2 threads", path.display());
+        assert!(
+            bytes == &b[path],
+            "{} differs between 1 and 2 threads",
+            path.display()
+        );
     }
     for k in 0..4 {
         let replica = Path::new("replicas").join(format!("replica-{k:04}"));
@@ -178,7 +212,14 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
     // columns that can be undefined, and the number of replicas.
     let (headers, rows) = read_csv(&one.join("ensemble.csv"));
     assert_eq!(headers[0], "t");
-    for c in ["clusters_mean", "clusters_se", "area_perimeter_mean", "area_perimeter_se", "area_perimeter_n", "spanning_mean"] {
+    for c in [
+        "clusters_mean",
+        "clusters_se",
+        "area_perimeter_mean",
+        "area_perimeter_se",
+        "area_perimeter_n",
+        "spanning_mean",
+    ] {
         assert!(headers.iter().any(|h| h == c), "ensemble.csv lacks {c}");
     }
     assert_eq!(headers.last().unwrap(), "replicas");
@@ -188,7 +229,11 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
     let mean: f64 = rows.last().unwrap()[col].parse().unwrap();
     let last_n: Vec<f64> = (0..4)
         .map(|k| {
-            let (h, r) = read_csv(&one.join("replicas").join(format!("replica-{k:04}")).join("timeseries.csv"));
+            let (h, r) = read_csv(
+                &one.join("replicas")
+                    .join(format!("replica-{k:04}"))
+                    .join("timeseries.csv"),
+            );
             let c = h.iter().position(|h| h == "clusters").unwrap();
             r.last().unwrap()[c].parse().unwrap()
         })
@@ -200,7 +245,8 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
     // fit: fit.json and theory.csv.
     let out = ok(&["fit", s(&one)]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("K = "));
-    let report: serde_json::Value = serde_json::from_str(&fs::read_to_string(one.join("fit.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(one.join("fit.json")).unwrap()).unwrap();
     assert!(report["k"]["k"].as_f64().unwrap() > 0.0);
     assert!(report["k"]["window"].is_array());
     let (h, theory) = read_csv(&one.join("theory.csv"));
@@ -210,17 +256,98 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
     // plot: the ensemble (with its theory) overlaid with one replica.
     let figs = root.join("figs");
     let replica = one.join("replicas").join("replica-0000");
-    ok(&["plot", s(&one), s(&replica), "--out", s(&figs), "--labels", "ensemble,replica 0"]);
+    ok(&[
+        "plot",
+        s(&one),
+        s(&replica),
+        "--out",
+        s(&figs),
+        "--labels",
+        "ensemble,replica 0",
+    ]);
     for name in ["clusters", "area", "compactness", "fractal_dimension"] {
-        assert_eq!(png_size(&figs.join(format!("{name}.png"))), (1000, 700), "{name}");
+        assert_eq!(
+            png_size(&figs.join(format!("{name}.png"))),
+            (1000, 700),
+            "{name}"
+        );
         let svg = fs::read_to_string(figs.join(format!("{name}.svg"))).unwrap();
-        assert!(svg.starts_with("<svg") && svg.contains("width=\"1000\"") && svg.trim_end().ends_with("</svg>"));
+        assert!(
+            svg.starts_with("<svg")
+                && svg.contains("width=\"1000\"")
+                && svg.trim_end().ends_with("</svg>")
+        );
         assert!(svg.contains("replica 0"), "{name}.svg lacks the legend");
     }
     // Default output folder: DIR/figures.
     ok(&["plot", s(&replica)]);
     assert!(replica.join("figures").join("clusters.png").is_file());
     // One label for two folders is a usage error.
-    assert_eq!(cellagg(&["plot", s(&one), s(&replica), "--labels", "a"]).status.code(), Some(2));
+    assert_eq!(
+        cellagg(&["plot", s(&one), s(&replica), "--labels", "a"])
+            .status
+            .code(),
+        Some(2)
+    );
+    fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn resume_continues_sizes_and_snapshots_and_checkpoints_can_be_pictured() {
+    let root = temp_dir("resume");
+    let (whole, first, rest) = (root.join("whole"), root.join("first"), root.join("rest"));
+    let small = |t_max: &'static str| ["--set", "L=40", "--set", "n0=160", "--t-max", t_max];
+    let mut args = vec!["run", "-q", "--out", s(&whole), "--snapshots", "400"];
+    args.extend(small("500"));
+    ok(&args);
+    let mut args = vec!["run", "-q", "--out", s(&first)];
+    args.extend(small("300"));
+    ok(&args);
+    let ckpt = first.join("checkpoint.ckpt");
+    ok(&[
+        "resume",
+        "-q",
+        s(&ckpt),
+        "--t-max",
+        "500",
+        "--out",
+        s(&rest),
+        "--snapshots",
+        "400",
+    ]);
+    // The continuation is exact: the same rows, the same picture.
+    for name in ["timeseries.csv", "sizes.csv", "snapshot-400.png"] {
+        assert!(
+            fs::read(whole.join(name)).unwrap() == fs::read(rest.join(name)).unwrap(),
+            "{name} differs after resume"
+        );
+    }
+    // Records at or before the checkpoint's time are refused.
+    assert_eq!(
+        cellagg(&[
+            "resume",
+            "-q",
+            s(&ckpt),
+            "--out",
+            s(&rest),
+            "--snapshots",
+            "200"
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    // A checkpoint pictured on its own, with its per-cluster table.
+    let pics = root.join("pics");
+    ok(&["snapshot", s(&ckpt), "--out", s(&pics), "--clusters"]);
+    assert_eq!(png_size(&pics.join("snapshot-300.png")), (160, 196));
+    let (_, table) = read_csv(&pics.join("clusters-300.csv"));
+    assert_eq!(
+        table
+            .iter()
+            .map(|r| r[1].parse::<u64>().unwrap())
+            .sum::<u64>(),
+        160
+    );
     fs::remove_dir_all(&root).unwrap();
 }

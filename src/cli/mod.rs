@@ -5,7 +5,10 @@ mod ensemble;
 mod fit;
 mod plot;
 mod records;
+mod resume;
 mod run;
+mod session;
+mod snapshot;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -29,6 +32,10 @@ enum Command {
     Fit(fit::FitArgs),
     /// Draw figures (PNG and SVG) of one or several output folders.
     Plot(plot::PlotArgs),
+    /// Continue a run from a checkpoint (exactly, with the same engine).
+    Resume(resume::ResumeArgs),
+    /// Picture the lattice saved in checkpoints (PNG).
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -43,5 +50,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Ensemble(args) => ensemble::run(args),
         Command::Fit(args) => fit::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Resume(args) => resume::resume(args),
+        Command::Snapshot(args) => snapshot::run(args),
     }
 }

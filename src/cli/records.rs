@@ -23,9 +23,14 @@ pub struct RecordArgs {
 impl RecordArgs {
     /// Refuses times after `t_max`.
     pub fn check(&self, t_max: u64) -> Result<(), UsageError> {
-        for (flag, times) in [("--snapshots", &self.snapshots), ("--clusters-at", &self.clusters_at)] {
+        for (flag, times) in [
+            ("--snapshots", &self.snapshots),
+            ("--clusters-at", &self.clusters_at),
+        ] {
             if let Some(t) = times.iter().find(|&&t| t > t_max) {
-                return Err(UsageError(format!("{flag} {t}: after t_max = {t_max} sweeps")));
+                return Err(UsageError(format!(
+                    "{flag} {t}: after t_max = {t_max} sweeps"
+                )));
             }
         }
         Ok(())
@@ -33,17 +38,27 @@ impl RecordArgs {
 
     /// The stop times these records need besides the samples.
     pub fn times(&self) -> Vec<u64> {
-        self.snapshots.iter().chain(&self.clusters_at).copied().collect()
+        self.snapshots
+            .iter()
+            .chain(&self.clusters_at)
+            .copied()
+            .collect()
     }
 
     /// The observers writing these records into `dir`.
     pub fn observers(&self, dir: &Path) -> Vec<Box<dyn Observer>> {
         let mut out: Vec<Box<dyn Observer>> = Vec::new();
         if !self.snapshots.is_empty() {
-            out.push(Box::new(SnapshotObserver::new(dir, self.snapshots.iter().copied())));
+            out.push(Box::new(SnapshotObserver::new(
+                dir,
+                self.snapshots.iter().copied(),
+            )));
         }
         if !self.clusters_at.is_empty() {
-            out.push(Box::new(ClusterTableObserver::new(dir, self.clusters_at.iter().copied())));
+            out.push(Box::new(ClusterTableObserver::new(
+                dir,
+                self.clusters_at.iter().copied(),
+            )));
         }
         out
     }

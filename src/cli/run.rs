@@ -1,11 +1,11 @@
 //! `cellagg run`: one trajectory.
 
-use super::UsageError;
 use super::records::RecordArgs;
+use super::{UsageError, session};
 use anyhow::Context;
-use cellagg::driver::{self, AtTimes, Observer, RunEnd, RunOptions, Simulation};
+use cellagg::driver::{self, AtTimes, Checkpoints, Observer, RunOptions, Simulation};
+use cellagg::engine::EngineKind;
 use cellagg::io::records::SizesObserver;
-use cellagg::engine::{Engine, EngineKind};
 use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
 use cellagg::params::Params;
 use cellagg::schedule::SampleSpec;
@@ -37,13 +37,16 @@ impl ParamArgs {
     /// Resolves defaults, file, `--set` and flags into validated parameters.
     pub fn resolve(&self) -> anyhow::Result<Params> {
         let text = match &self.config {
-            Some(path) => Some(
-                std::fs::read_to_string(path)
-                    .map_err(|e| UsageError(format!("cannot read --config {}: {e}", path.display())))?,
-            ),
+            Some(path) => Some(std::fs::read_to_string(path).map_err(|e| {
+                UsageError(format!("cannot read --config {}: {e}", path.display()))
+            })?),
             None => None,
         };
-        let name = self.config.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let name = self
+            .config
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
         let mut sets = self.sets.clone();
         if let Some(seed) = self.seed {
             sets.push(format!("seed={seed}"));
@@ -51,7 +54,10 @@ impl ParamArgs {
         if let Some(t) = self.t_max {
             sets.push(format!("t_max={t}"));
         }
-        Ok(Params::from_sources(text.as_deref().map(|t| (name.as_str(), t)), &sets)?)
+        Ok(Params::from_sources(
+            text.as_deref().map(|t| (name.as_str(), t)),
+            &sets,
+        )?)
     }
 }
 
@@ -71,7 +77,8 @@ pub struct OutputArgs {
 }
 
 pub fn parse_samples(s: &str) -> Result<SampleSpec, String> {
-    s.parse().map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
+    s.parse()
+        .map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
 }
 
 /// Arguments of `cellagg run`.
@@ -89,6 +96,10 @@ pub struct RunArgs {
     /// Output folder (created if missing).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// Also write `checkpoint-<t>.ckpt` every T sweeps (every run ends
+    /// with `checkpoint.ckpt`).
+    #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.
@@ -98,9 +109,11 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
     }
     let bar = indicatif::ProgressBar::new(len);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} sweeps ({eta} left) {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} sweeps ({eta} left) {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar
 }
@@ -108,6 +121,8 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
     args.records.check(params.t_max)?;
+    session::check_limits(args.output.samples, params.t_max, args.checkpoint_every)?;
+    let stop = session::install_signal_handlers()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
     let started = Instant::now();
@@ -141,30 +156,28 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     observers.extend(records.iter_mut().map(|o| o.as_mut() as &mut dyn Observer));
     let bar = progress_bar(params.t_max, args.output.quiet);
     let progress = |t: f64| bar.set_position(t as u64);
+    let save = session::periodic_saver(&args.out, args.output.samples, args.checkpoint_every);
     let opts = RunOptions {
         check_invariants: args.output.check_invariants,
-        stop: None,
+        stop: Some(stop.as_ref()),
         progress: Some(&progress),
         progress_ticks: 200,
+        checkpoints: args
+            .checkpoint_every
+            .map(|every| Checkpoints { every, save: &save }),
     };
     let end = driver::run(&mut sim, &stops, true, &mut observers, &opts)?;
     bar.finish_and_clear();
-    info.status = match end {
-        RunEnd::Finished => "finished".into(),
-        RunEnd::Interrupted(_) => "interrupted".into(),
-    };
-    info.time = sim.engine.time();
-    info.wall_seconds = started.elapsed().as_secs_f64();
-    info.counters = sim.state.counters;
-    write_run_info(&args.out, &info)?;
-    eprintln!(
-        "{} engine: t = {} sweeps, {} clusters, largest {}, {:.3} s -> {}",
-        args.engine,
-        info.time,
-        sim.state.clusters.count(),
-        sim.state.largest(),
-        info.wall_seconds,
-        args.out.display()
-    );
-    Ok(ExitCode::SUCCESS)
+    drop(observers);
+    drop(series);
+    drop(sizes);
+    session::finish(
+        &args.out,
+        &sim,
+        end,
+        &mut info,
+        args.output.samples,
+        args.checkpoint_every,
+        started,
+    )
 }

@@ -78,8 +78,9 @@ pub fn write_ensemble_sizes_csv(path: &Path, replicas: &[&[(u64, Histogram)]]) -
             for (k, r) in replicas.iter().enumerate() {
                 assert_eq!(r[row].0, *t, "replicas with different sample times");
                 for &(size, count) in &r[row].1 {
-                    counts.entry(size).or_insert_with(|| vec![0.0; replicas.len()])[k] =
-                        count as f64;
+                    counts
+                        .entry(size)
+                        .or_insert_with(|| vec![0.0; replicas.len()])[k] = count as f64;
                 }
             }
             for (size, c) in counts {

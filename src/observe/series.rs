@@ -32,7 +32,7 @@
 //! over an empty set is NaN, written `NaN`; so is D_ens when its fit cannot
 //! be made.
 
-use super::census::{Measured, census};
+use super::census::{Measured, for_each_cluster};
 use super::geometry::{ClusterShape, fractal_dimension_ensemble};
 use crate::state::State;
 use serde::{Deserialize, Serialize};
@@ -122,40 +122,85 @@ impl Mean {
     }
 
     fn get(self) -> f64 {
-        if self.k == 0 { f64::NAN } else { self.sum / self.k as f64 }
+        if self.k == 0 {
+            f64::NAN
+        } else {
+            self.sum / self.k as f64
+        }
     }
 }
 
-/// Means over one set of clusters, accumulated in one pass.
+/// Sums over one set of clusters, accumulated in one pass; integer
+/// quantities are summed exactly.
 #[derive(Default)]
 struct Means {
-    area_perimeter: Mean,
-    area_gyration: Mean,
-    bonds: Mean,
-    bonds_normalized: Mean,
-    flagged: usize,
+    /// Clusters in the set, and those left out of geometric means.
     count: usize,
-    size: Mean,
-    perimeter: Mean,
-    radius_gyration: Mean,
+    flagged: usize,
+    /// Sum of n over the whole set.
+    size: u64,
+    /// Clusters in the geometric means, and their sums of P, P^2, C_r, Rg
+    /// and Rg^2.
+    embedded: usize,
+    perimeter: u64,
+    perimeter2: u64,
+    bonds: u64,
+    rg: f64,
+    rg2: f64,
+    /// Means of values that may be undefined for some clusters.
+    bonds_normalized: Mean,
     d_mr: Mean,
 }
 
 impl Means {
+    #[inline]
     fn add(&mut self, s: &ClusterShape) {
         self.count += 1;
-        self.size.add(s.n as f64);
+        self.size += s.n as u64;
         if !s.embedded() {
             self.flagged += 1;
             return;
         }
-        self.area_perimeter.add(s.area_perimeter());
-        self.area_gyration.add(s.area_gyration());
-        self.bonds.add(s.bonds as f64);
+        let p = s.perimeter as u64;
+        self.embedded += 1;
+        self.perimeter += p;
+        self.perimeter2 += p * p;
+        self.bonds += s.bonds as u64;
+        self.rg += s.rg;
+        self.rg2 += s.rg2;
         self.bonds_normalized.add(s.bonds_normalized);
-        self.perimeter.add(s.perimeter as f64);
-        self.radius_gyration.add(s.rg);
         self.d_mr.add(s.d_mr);
+    }
+
+    /// `sum / k`, NaN for k = 0.
+    fn over(sum: f64, k: usize) -> f64 {
+        if k == 0 { f64::NAN } else { sum / k as f64 }
+    }
+
+    fn size(&self) -> f64 {
+        Self::over(self.size as f64, self.count)
+    }
+
+    fn perimeter(&self) -> f64 {
+        Self::over(self.perimeter as f64, self.embedded)
+    }
+
+    /// Mean A_P = P^2 / (4 pi).
+    fn area_perimeter(&self) -> f64 {
+        Self::over(self.perimeter2 as f64, self.embedded) / (4.0 * std::f64::consts::PI)
+    }
+
+    /// Mean A_g = 2 pi Rg^2.
+    fn area_gyration(&self) -> f64 {
+        2.0 * std::f64::consts::PI * Self::over(self.rg2, self.embedded)
+    }
+
+    fn bonds(&self) -> f64 {
+        Self::over(self.bonds as f64, self.embedded)
+    }
+
+    fn radius_gyration(&self) -> f64 {
+        Self::over(self.rg, self.embedded)
     }
 }
 
@@ -183,31 +228,59 @@ impl Sample {
     ];
 
     /// The observables of `state` at sample time `t`. O(n0 log n0); see
-    /// [`census`].
+    /// [`super::census`].
     pub fn of(state: &State, t: u64) -> Sample {
-        let all = census(state);
-        Sample::from_census(state, t, &all)
+        let mut acc = Accumulator::new(state);
+        for_each_cluster(state, |m| acc.add(&m));
+        acc.sample(state, t)
     }
 
     /// The observables of `state` at time `t` from its already computed
     /// census (so that observers sharing a sample time measure once).
     pub fn from_census(state: &State, t: u64, all: &[Measured]) -> Sample {
-        let (mut a, mut b) = (Means::default(), Means::default());
-        let mut disconnected = 0;
+        let mut acc = Accumulator::new(state);
         for m in all {
-            b.add(&m.shape);
-            if m.aggregate {
-                a.add(&m.shape);
-            }
-            disconnected += usize::from(m.shape.disconnected);
+            acc.add(m);
         }
-        let n_min = state.params.n_min;
-        let points: Vec<(usize, f64)> = all.iter().map(|m| (m.shape.n, m.shape.rg)).collect();
-        let usable = points
-            .iter()
-            .filter(|&&(n, rg)| n >= n_min && rg.is_finite() && rg > 0.0)
-            .count();
-        let dim = fractal_dimension_ensemble(&points, n_min);
+        acc.sample(state, t)
+    }
+}
+
+/// The running sums of one sample over the clusters of a census.
+#[derive(Default)]
+struct Accumulator {
+    aggregates: Means,
+    all: Means,
+    disconnected: usize,
+    /// `(n, Rg)` of the clusters usable for D_ens.
+    points: Vec<(usize, f64)>,
+    n_min: usize,
+}
+
+impl Accumulator {
+    fn new(state: &State) -> Self {
+        Accumulator {
+            n_min: state.params.n_min,
+            ..Accumulator::default()
+        }
+    }
+
+    fn add(&mut self, m: &Measured) {
+        self.all.add(&m.shape);
+        if m.aggregate {
+            self.aggregates.add(&m.shape);
+        }
+        self.disconnected += usize::from(m.shape.disconnected);
+        if m.shape.n >= self.n_min && m.shape.rg.is_finite() && m.shape.rg > 0.0 {
+            self.points.push((m.shape.n, m.shape.rg));
+        }
+    }
+
+    fn sample(&self, state: &State, t: u64) -> Sample {
+        let (a, b, points) = (&self.aggregates, &self.all, &self.points);
+        let disconnected = self.disconnected;
+        let usable = points.len();
+        let dim = fractal_dimension_ensemble(points, self.n_min);
         Sample {
             t,
             clusters: state.clusters.count(),
@@ -216,26 +289,26 @@ impl Sample {
             moves: state.counters.moves,
             rolls: state.counters.rolls,
             aggregates: a.count,
-            area_perimeter: a.area_perimeter.get(),
-            area_gyration: a.area_gyration.get(),
-            bonds: a.bonds.get(),
+            area_perimeter: a.area_perimeter(),
+            area_gyration: a.area_gyration(),
+            bonds: a.bonds(),
             bonds_normalized: a.bonds_normalized.get(),
             fractal_dimension: dim.map_or(f64::NAN, |d| d.d),
             spanning: a.flagged,
             fractal_dimension_se: dim.map_or(f64::NAN, |d| d.d_se),
             fractal_dimension_clusters: usable,
-            size: a.size.get(),
-            perimeter: a.perimeter.get(),
-            radius_gyration: a.radius_gyration.get(),
+            size: a.size(),
+            perimeter: a.perimeter(),
+            radius_gyration: a.radius_gyration(),
             d_mr: a.d_mr.get(),
-            area_perimeter_all: b.area_perimeter.get(),
-            area_gyration_all: b.area_gyration.get(),
-            bonds_all: b.bonds.get(),
+            area_perimeter_all: b.area_perimeter(),
+            area_gyration_all: b.area_gyration(),
+            bonds_all: b.bonds(),
             bonds_normalized_all: b.bonds_normalized.get(),
             spanning_all: b.flagged,
-            size_all: b.size.get(),
-            perimeter_all: b.perimeter.get(),
-            radius_gyration_all: b.radius_gyration.get(),
+            size_all: b.size(),
+            perimeter_all: b.perimeter(),
+            radius_gyration_all: b.radius_gyration(),
             d_mr_all: b.d_mr.get(),
             disconnected,
         }
@@ -274,7 +347,9 @@ impl CsvSeries {
             .has_headers(!self.header_written)
             .from_writer(Vec::new());
         w.serialize(row).map_err(io::Error::other)?;
-        let bytes = w.into_inner().map_err(|e| io::Error::other(e.to_string()))?;
+        let bytes = w
+            .into_inner()
+            .map_err(|e| io::Error::other(e.to_string()))?;
         self.header_written = true;
         self.out.write_all(&bytes)?;
         self.out.flush()
@@ -339,7 +414,10 @@ mod tests {
     #[test]
     fn undefined_columns_are_listed() {
         let empty = Sample::of(&state(20, &[(1, 1)]), 0);
-        let names: Vec<String> = crate::ensemble::sample_columns(&empty).into_iter().map(|(n, _)| n).collect();
+        let names: Vec<String> = crate::ensemble::sample_columns(&empty)
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect();
         for name in Sample::MAY_BE_UNDEFINED {
             assert!(names.iter().any(|n| n == name), "{name}");
         }
@@ -347,7 +425,10 @@ mod tests {
         let ring: Vec<(i32, i32)> = (0..20).map(|x| (x, 3)).collect();
         for s in [empty, Sample::of(&state(20, &ring), 0)] {
             for (name, v) in crate::ensemble::sample_columns(&s) {
-                assert!(v.is_finite() || Sample::MAY_BE_UNDEFINED.contains(&name.as_str()), "{name}");
+                assert!(
+                    v.is_finite() || Sample::MAY_BE_UNDEFINED.contains(&name.as_str()),
+                    "{name}"
+                );
             }
         }
     }
@@ -356,7 +437,14 @@ mod tests {
     fn no_aggregates_gives_nan_means() {
         let s = Sample::of(&state(20, &[(1, 1), (5, 5), (6, 5)]), 0);
         assert_eq!(s.aggregates, 0);
-        for v in [s.area_perimeter, s.area_gyration, s.bonds, s.bonds_normalized, s.size, s.d_mr] {
+        for v in [
+            s.area_perimeter,
+            s.area_gyration,
+            s.bonds,
+            s.bonds_normalized,
+            s.size,
+            s.d_mr,
+        ] {
             assert!(v.is_nan());
         }
         assert!(s.bonds_all.is_finite());
@@ -383,7 +471,14 @@ mod tests {
         let mut sim = setup.simulation(0).unwrap();
         let mut collect = Collect::default();
         let times: Vec<u64> = (0..=300).step_by(10).collect();
-        driver::run(&mut sim, &times, true, &mut [&mut collect], &RunOptions::default()).unwrap();
+        driver::run(
+            &mut sim,
+            &times,
+            true,
+            &mut [&mut collect],
+            &RunOptions::default(),
+        )
+        .unwrap();
         let flagged: usize = collect.0.iter().map(|s| s.disconnected).sum();
         assert!(flagged > 0, "the control produced no disconnected cluster");
         assert!(collect.0.iter().all(|s| s.spanning_all >= s.disconnected));
