@@ -1,6 +1,7 @@
 //! Subcommands of the `cellagg` binary (INTERFACE.md). Each one parses its
 //! arguments into library types and calls the library.
 
+mod compare;
 mod ensemble;
 mod fit;
 mod plot;
@@ -26,14 +27,16 @@ pub struct Cli {
 enum Command {
     /// Run one trajectory.
     Run(run::RunArgs),
+    /// Statistical comparison of the two engines: the validation suite.
+    Compare(compare::CompareArgs),
+    /// Continue a run from a checkpoint (exactly, with the same engine).
+    Resume(resume::ResumeArgs),
     /// Run independent replicas in parallel and average them.
     Ensemble(ensemble::EnsembleArgs),
     /// Fit the theory curves (K; tau_c and A_final) to a run or ensemble.
     Fit(fit::FitArgs),
     /// Draw figures (PNG and SVG) of one or several output folders.
     Plot(plot::PlotArgs),
-    /// Continue a run from a checkpoint (exactly, with the same engine).
-    Resume(resume::ResumeArgs),
     /// Picture the lattice saved in checkpoints (PNG).
     Snapshot(snapshot::SnapshotArgs),
 }
@@ -47,10 +50,11 @@ pub struct UsageError(pub String);
 pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Resume(args) => resume::resume(args),
         Command::Ensemble(args) => ensemble::run(args),
         Command::Fit(args) => fit::run(args),
         Command::Plot(args) => plot::run(args),
-        Command::Resume(args) => resume::resume(args),
         Command::Snapshot(args) => snapshot::run(args),
     }
 }

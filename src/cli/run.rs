@@ -120,8 +120,8 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
 
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
-    args.records.check(params.t_max)?;
     session::check_limits(args.output.samples, params.t_max, args.checkpoint_every)?;
+    args.records.check(params.t_max)?;
     let stop = session::install_signal_handlers()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
@@ -169,8 +169,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let end = driver::run(&mut sim, &stops, true, &mut observers, &opts)?;
     bar.finish_and_clear();
     drop(observers);
-    drop(series);
-    drop(sizes);
+    drop((series, sizes, records));
     session::finish(
         &args.out,
         &sim,
