@@ -231,9 +231,7 @@ pub fn ensemble_moments(replicas: &[Vec<Sample>]) -> Vec<(u64, Vec<(String, Mome
                 .iter()
                 .enumerate()
                 .filter(|(_, (name, _))| name != "t")
-                .map(|(j, (name, _))| {
-                    (name.clone(), Moments::of(columns.iter().map(|c| c[j].1)))
-                })
+                .map(|(j, (name, _))| (name.clone(), Moments::of(columns.iter().map(|c| c[j].1))))
                 .collect();
             (first[row].t, stats)
         })

@@ -1158,11 +1158,7 @@ pub const THEORY_POINTS_PER_DECADE: u32 = 40;
 /// [`THEORY_POINTS_PER_DECADE`] points per decade. N(t) is Eq. 3 with the
 /// fitted K; each area is Eq. 4 with its fitted tau_c and A_final from its
 /// anchor t0 on (NaN before t0, and everywhere when that fit failed).
-pub fn theory_curves(
-    report: &FitReport,
-    t_lo: f64,
-    t_hi: f64,
-) -> Result<Vec<[f64; 4]>, FitError> {
+pub fn theory_curves(report: &FitReport, t_lo: f64, t_hi: f64) -> Result<Vec<[f64; 4]>, FitError> {
     if !(t_lo > 0.0 && t_lo.is_finite() && t_hi.is_finite() && t_lo <= t_hi) {
         return Err(FitError::BadWindow {
             what: "theory curves",
@@ -1200,7 +1196,11 @@ pub fn theory_curves(
 /// empty cells where a curve is undefined; read by
 /// [`crate::io::plot::load_theory`]) from [`theory_curves`] over the positive
 /// sample times `times` of the data fitted, and returns its path.
-pub fn write_theory_csv(dir: &Path, report: &FitReport, times: &[f64]) -> Result<PathBuf, FitError> {
+pub fn write_theory_csv(
+    dir: &Path,
+    report: &FitReport,
+    times: &[f64],
+) -> Result<PathBuf, FitError> {
     let path = dir.join("theory.csv");
     let positive = times.iter().copied().filter(|&t| t > 0.0 && t.is_finite());
     let t_lo = positive.clone().fold(f64::INFINITY, f64::min);
@@ -1210,7 +1210,13 @@ pub fn write_theory_csv(dir: &Path, report: &FitReport, times: &[f64]) -> Result
         for row in theory_curves(report, t_lo, t_hi)? {
             let cells: Vec<String> = row
                 .iter()
-                .map(|v| if v.is_finite() { v.to_string() } else { String::new() })
+                .map(|v| {
+                    if v.is_finite() {
+                        v.to_string()
+                    } else {
+                        String::new()
+                    }
+                })
                 .collect();
             text.push_str(&cells.join(","));
             text.push('\n');
@@ -1615,21 +1621,33 @@ mod tests {
         let dir = temp_dir("theory");
         let mut text = String::from("t,clusters,area_perimeter,area_gyration\n");
         for i in 0..s.t.len() {
-            text.push_str(&format!("{},{},{},{}\n", s.t[i], s.n[i], cell(s.ap[i]), cell(s.ag[i])));
+            text.push_str(&format!(
+                "{},{},{},{}\n",
+                s.t[i],
+                s.n[i],
+                cell(s.ap[i]),
+                cell(s.ag[i])
+            ));
         }
         fs::write(dir.join("timeseries.csv"), text).unwrap();
         let (report, times) = fit_dir_window(&dir, None).unwrap();
         assert_eq!(times, s.t);
         let path = write_theory_csv(&dir, &report, &times).unwrap();
         let table = Table::read(&path).unwrap();
-        assert_eq!(table.headers, ["t", "clusters", "area_perimeter", "area_gyration"]);
+        assert_eq!(
+            table.headers,
+            ["t", "clusters", "area_perimeter", "area_gyration"]
+        );
         let t = table.column("t").unwrap();
         // From the first positive sample (t = 1) to the last (4000), 40 per decade.
         assert_eq!(t[0], 1.0);
         assert_eq!(*t.last().unwrap(), 4000.0);
         assert!(t.windows(2).all(|w| w[0] < w[1]));
         let decades = 4000f64.log10();
-        assert_eq!(t.len(), (decades * THEORY_POINTS_PER_DECADE as f64).ceil() as usize + 1);
+        assert_eq!(
+            t.len(),
+            (decades * THEORY_POINTS_PER_DECADE as f64).ceil() as usize + 1
+        );
         let n = table.column("clusters").unwrap();
         for (&t, &n) in t.iter().zip(n) {
             assert_relative_eq!(n, report.k.n_at(t), max_relative = 1e-12);

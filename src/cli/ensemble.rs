@@ -6,7 +6,8 @@ use anyhow::Context;
 use cellagg::engine::EngineKind;
 use cellagg::ensemble::{Setup, run_replicas_observed};
 use cellagg::io::records::{
-    EnsembleInfo, ReplicaRecord, replica_dir, write_ensemble_csv, write_ensemble_info, write_ensemble_sizes_csv,
+    EnsembleInfo, ReplicaRecord, replica_dir, write_ensemble_csv, write_ensemble_info,
+    write_ensemble_sizes_csv,
 };
 use cellagg::output::{VERSION, git_commit};
 use cellagg::schedule::SampleSpec;
@@ -47,6 +48,7 @@ pub struct EnsembleArgs {
 /// `ensemble.json` and `replicas/replica-<k>/{timeseries,sizes}.csv`.
 pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
+    super::session::check_limits(args.samples, params.t_max, None)?;
     if args.replicas > 1_000_000 {
         return Err(UsageError(format!("--replicas {}: at most 1000000", args.replicas)).into());
     }
@@ -82,14 +84,17 @@ pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     for (k, r) in records.iter().enumerate() {
         let dir = replica_dir(&args.out, k as u64);
-        r.write(&dir).with_context(|| format!("cannot write {}", dir.display()))?;
+        r.write(&dir)
+            .with_context(|| format!("cannot write {}", dir.display()))?;
     }
     let samples: Vec<_> = records.iter().map(|r| r.samples.clone()).collect();
     let path = args.out.join("ensemble.csv");
-    write_ensemble_csv(&path, &samples).with_context(|| format!("cannot write {}", path.display()))?;
+    write_ensemble_csv(&path, &samples)
+        .with_context(|| format!("cannot write {}", path.display()))?;
     let sizes: Vec<&[_]> = records.iter().map(|r| r.sizes.as_slice()).collect();
     let path = args.out.join("sizes.csv");
-    write_ensemble_sizes_csv(&path, &sizes).with_context(|| format!("cannot write {}", path.display()))?;
+    write_ensemble_sizes_csv(&path, &sizes)
+        .with_context(|| format!("cannot write {}", path.display()))?;
     let info = EnsembleInfo {
         version: VERSION.to_string(),
         git_commit: git_commit().map(str::to_string),
@@ -101,7 +106,11 @@ pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
         status: "finished".into(),
     };
     write_ensemble_info(&args.out, &info)?;
-    let last: Vec<f64> = samples.iter().filter_map(|s| s.last()).map(|s| s.clusters as f64).collect();
+    let last: Vec<f64> = samples
+        .iter()
+        .filter_map(|s| s.last())
+        .map(|s| s.clusters as f64)
+        .collect();
     eprintln!(
         "{} engine: {} replicas to t = {} sweeps, mean {:.1} clusters at the end, {:.3} s -> {}",
         args.engine,

@@ -3,6 +3,7 @@
 use super::UsageError;
 use cellagg::fit::{fit_dir_window, write_fit_json, write_theory_csv};
 use clap::Args;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -39,7 +40,9 @@ pub fn run(args: FitArgs) -> anyhow::Result<ExitCode> {
     let (report, times) = fit_dir_window(&args.dir, args.k_window)?;
     let json = write_fit_json(&args.dir, &report)?;
     let theory = write_theory_csv(&args.dir, &report, &times)?;
-    print!("{}", report.summary());
-    println!("wrote {} and {}", json.display(), theory.display());
+    // A closed stdout (`| head`) is not an error: the files are written.
+    let mut out = std::io::stdout().lock();
+    let _ = write!(out, "{}", report.summary());
+    let _ = writeln!(out, "wrote {} and {}", json.display(), theory.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -2,13 +2,14 @@
 //! arguments into library types and calls the library.
 
 mod compare;
-mod resume;
 mod ensemble;
 mod fit;
 mod plot;
 mod records;
+mod resume;
 mod run;
 mod session;
+mod snapshot;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -36,6 +37,8 @@ enum Command {
     Fit(fit::FitArgs),
     /// Draw figures (PNG and SVG) of one or several output folders.
     Plot(plot::PlotArgs),
+    /// Picture the lattice saved in checkpoints (PNG).
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -52,5 +55,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Ensemble(args) => ensemble::run(args),
         Command::Fit(args) => fit::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Snapshot(args) => snapshot::run(args),
     }
 }

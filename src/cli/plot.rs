@@ -3,6 +3,7 @@
 use super::UsageError;
 use cellagg::io::plot::{PlotError, plot_dirs};
 use clap::Args;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -24,13 +25,18 @@ pub struct PlotArgs {
 /// Writes `clusters`, `area`, `compactness` and `fractal_dimension` as PNG
 /// and SVG.
 pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
-    let out = args.out.clone().unwrap_or_else(|| args.dirs[0].join("figures"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.dirs[0].join("figures"));
     let written = match plot_dirs(&args.dirs, &out, args.labels.as_deref()) {
         Err(e @ PlotError::LabelCount { .. }) => return Err(UsageError(e.to_string()).into()),
         other => other?,
     };
+    // A closed stdout (`| head`) is not an error: the files are written.
+    let mut stdout = std::io::stdout().lock();
     for path in written {
-        println!("{}", path.display());
+        let _ = writeln!(stdout, "{}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -9,11 +9,13 @@
 //! `--engine` is allowed: the continuation then has the same law but is a
 //! different trajectory, and `run.json` says so.
 
+use super::records::RecordArgs;
 use super::{UsageError, session};
 use anyhow::Context;
-use cellagg::driver::{self, Checkpoints, RunOptions};
+use cellagg::driver::{self, AtTimes, Checkpoints, Observer, RunOptions};
 use cellagg::engine::{Engine, EngineKind};
 use cellagg::io::checkpoint::{self, Carried, Checkpoint};
+use cellagg::io::records::SizesObserver;
 use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
 use clap::Args;
 use std::path::PathBuf;
@@ -47,6 +49,8 @@ pub struct ResumeArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub records: RecordArgs,
 }
 
 pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
@@ -70,6 +74,19 @@ pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
     params.t_max = t_max;
     params.validate()?;
     sim.state.params = params;
+    args.records.check(t_max)?;
+    if let Some(t) = args
+        .records
+        .times()
+        .into_iter()
+        .find(|&t| (t as f64) <= time)
+    {
+        return Err(UsageError(format!(
+            "--snapshots/--clusters-at {t}: not after the checkpoint's time t = {time} sweeps \
+             (`cellagg snapshot` pictures a checkpoint itself)"
+        ))
+        .into());
+    }
     let samples = ckpt.samples;
     let every = args.checkpoint_every.or(ckpt.checkpoint_every);
     session::check_limits(samples, t_max, every)?;
@@ -115,6 +132,8 @@ pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
         eprintln!("warning: {note}");
         notes.push(note);
     }
+    checkpoint::carry_rows(&from_dir, &out, "sizes.csv", time, &times)
+        .with_context(|| format!("cannot prepare {}", out.join("sizes.csv").display()))?;
     notes.push("wall_seconds counts this resume only".into());
 
     let mut info = RunInfo {
@@ -131,8 +150,18 @@ pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
         notes,
     };
     write_run_info(&out, &info)?;
-    let mut series = TimeseriesObserver::open(&out, true)
+    let series = TimeseriesObserver::open(&out, true)
         .with_context(|| format!("cannot write {}", out.join("timeseries.csv").display()))?;
+    let sizes = SizesObserver::open(&out, true)
+        .with_context(|| format!("cannot write {}", out.join("sizes.csv").display()))?;
+    // As in `run`: samples go to timeseries.csv and sizes.csv; snapshots
+    // and per-cluster tables add stops of their own.
+    let mut series = AtTimes::new(times.iter().copied(), series);
+    let mut sizes = AtTimes::new(times.iter().copied(), sizes);
+    let mut records = args.records.observers(&out);
+    let stops = driver::stop_times(&times, &args.records.times());
+    let mut observers: Vec<&mut dyn Observer> = vec![&mut series, &mut sizes];
+    observers.extend(records.iter_mut().map(|o| o.as_mut() as &mut dyn Observer));
     let bar = super::run::progress_bar(t_max, args.quiet);
     bar.set_position(time as u64);
     let progress = |t: f64| bar.set_position(t as u64);
@@ -144,8 +173,10 @@ pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
         progress_ticks: 200,
         checkpoints: every.map(|every| Checkpoints { every, save: &save }),
     };
-    let end = driver::run(&mut sim, &times, false, &mut [&mut series], &opts)?;
+    let end = driver::run(&mut sim, &stops, false, &mut observers, &opts)?;
     bar.finish_and_clear();
+    drop(observers);
     drop(series);
+    drop(sizes);
     session::finish(&out, &sim, end, &mut info, samples, every, started)
 }

@@ -447,11 +447,23 @@ pub fn carry_timeseries(
     time: f64,
     times: &[u64],
 ) -> io::Result<Carried> {
-    let from = from_dir.join("timeseries.csv");
+    carry_rows(from_dir, to_dir, "timeseries.csv", time, times)
+}
+
+/// [`carry_timeseries`] for any CSV file `name` of sample rows with a `t`
+/// column, sorted by t (several rows may share a t, as in `sizes.csv`).
+pub fn carry_rows(
+    from_dir: &Path,
+    to_dir: &Path,
+    name: &str,
+    time: f64,
+    times: &[u64],
+) -> io::Result<Carried> {
+    let from = from_dir.join(name);
     let text = match std::fs::read(&from) {
         Ok(bytes) => bytes,
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            let to = to_dir.join("timeseries.csv");
+            let to = to_dir.join(name);
             if to.exists() {
                 crate::output::write_atomic(&to, b"")?;
             }
@@ -493,7 +505,7 @@ pub fn carry_timeseries(
             }
         }
     }
-    crate::output::write_atomic(&to_dir.join("timeseries.csv"), &out)?;
+    crate::output::write_atomic(&to_dir.join(name), &out)?;
     Ok(Carried::Rows(rows))
 }
 

@@ -4,8 +4,8 @@
 //! ([`records`]: size distribution, per-cluster tables, snapshots at chosen
 //! times, ensemble statistics).
 //!
-//! Each reports failures through its own `thiserror` enum, which names the
-//! offending file.
+//! Each reports failures through its own `thiserror` enum (records through
+//! `std::io::Error`), which names the offending file.
 
 pub mod checkpoint;
 pub mod plot;

@@ -45,43 +45,67 @@ pub fn is_aggregate(params: &Params, n: usize) -> bool {
 
 /// Every living cluster of `state`, measured, in increasing id order.
 pub fn census(state: &State) -> Vec<Measured> {
+    let mut all = Vec::with_capacity(state.clusters.count());
+    for_each_cluster(state, |m| all.push(m));
+    all
+}
+
+/// Measures every living cluster of `state` in increasing id order and hands
+/// each to `f`, without collecting them.
+///
+/// The sites of all clusters are first gathered cluster by cluster in one
+/// sequential pass over the cells (a counting sort by cluster id), so the
+/// state is read in order rather than through each cluster's member list;
+/// the sites of a cluster then come in increasing cell id, and every
+/// observable is independent of that order (see [`super::geometry`]).
+pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
     let c = &state.clusters;
     let geom = Geometry::from(&state.lattice);
-    let mut ids: Vec<u32> = c.alive().iter().copied().collect();
-    ids.sort_unstable();
-    let mut sites = Vec::new();
-    ids.into_iter()
-        .map(|id| {
-            let members = c.members(id);
-            sites.clear();
-            sites.extend(members.iter().map(|&cell| c.site_of(cell)));
-            let shape = cluster_shape(&geom, &sites);
-            let n = members.len();
-            Measured {
-                id,
-                aggregate: is_aggregate(&state.params, n),
-                mobile: state.params.n_c.allows(n),
-                shape,
-            }
-        })
-        .collect()
+    let ids = c.id_bound();
+    // start[id]..start[id + 1]: the sites of cluster id in `sites`.
+    let mut start = vec![0u32; ids + 1];
+    for cell in 0..c.cells() as u32 {
+        start[c.cluster_of(cell) as usize + 1] += 1;
+    }
+    for id in 0..ids {
+        start[id + 1] += start[id];
+    }
+    let mut fill = start.clone();
+    let mut sites = vec![0u32; c.cells()];
+    for (cell, &site) in c.cell_sites().iter().enumerate() {
+        let id = c.cluster_of(cell as u32) as usize;
+        sites[fill[id] as usize] = site;
+        fill[id] += 1;
+    }
+    for id in 0..ids {
+        let range = start[id] as usize..start[id + 1] as usize;
+        if range.is_empty() {
+            continue; // retired by a merge
+        }
+        let n = range.len();
+        f(Measured {
+            id: id as u32,
+            aggregate: is_aggregate(&state.params, n),
+            mobile: state.params.n_c.allows(n),
+            shape: cluster_shape(&geom, &sites[range]),
+        });
+    }
 }
 
 /// The size distribution: `(size, number of clusters of that size)` for
-/// every size present, in increasing size. O(N log N) in the number of
-/// clusters N.
+/// every size present, in increasing size. O(N + largest size) for N
+/// clusters.
 pub fn size_histogram(state: &State) -> Vec<(usize, usize)> {
     let c = &state.clusters;
-    let mut sizes: Vec<usize> = c.alive().iter().map(|&id| c.size(id)).collect();
-    sizes.sort_unstable();
-    let mut hist: Vec<(usize, usize)> = Vec::new();
-    for n in sizes {
-        match hist.last_mut() {
-            Some((m, k)) if *m == n => *k += 1,
-            _ => hist.push((n, 1)),
-        }
+    let mut counts = vec![0usize; state.largest() + 1];
+    for &id in c.alive() {
+        counts[c.size(id)] += 1;
     }
-    hist
+    counts
+        .into_iter()
+        .enumerate()
+        .filter(|&(_, k)| k > 0)
+        .collect()
 }
 
 #[cfg(test)]
@@ -119,8 +143,16 @@ mod tests {
         assert_eq!(got.len(), 3);
         let geom = Geometry::from(&st.lattice);
         for m in &got {
-            let sites: Vec<u32> = st.clusters.members(m.id).iter().map(|&c| st.clusters.site_of(c)).collect();
-            assert_eq!(format!("{:?}", m.shape), format!("{:?}", cluster_shape(&geom, &sites)));
+            let sites: Vec<u32> = st
+                .clusters
+                .members(m.id)
+                .iter()
+                .map(|&c| st.clusters.site_of(c))
+                .collect();
+            assert_eq!(
+                format!("{:?}", m.shape),
+                format!("{:?}", cluster_shape(&geom, &sites))
+            );
             assert_eq!(m.aggregate, m.shape.n >= 10);
             assert_eq!(m.mobile, m.shape.n < 10);
         }

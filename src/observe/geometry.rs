@@ -11,8 +11,9 @@
 //!   boundary (M1: torus or walls). Off-lattice sites under walls do not exist:
 //!   a cell edge on the lattice border faces a non-cell and counts towards the
 //!   perimeter.
-//! - Positions are unwrapped across the periodic boundary by a breadth-first
-//!   walk through Moore contacts ([`unwrap`]). A cluster that wraps around the
+//! - Positions are unwrapped across the periodic boundary: each cell's
+//!   position is its displacement from the first cell along Moore contacts
+//!   ([`unwrap`]). A cluster that wraps around the
 //!   whole torus in some direction is *spanning*: its unwrapped positions are
 //!   not a consistent embedding, so its position-based quantities (`rg2`, `rg`,
 //!   `centroid`, `d_mr`) are NaN and `spanning` is set. Its perimeter and bonds
@@ -20,8 +21,9 @@
 //! - A site set that is not Moore-connected (impossible for a cluster of the
 //!   model; the `IgnoreVeto` positive control can produce one because it does
 //!   not relabel) is flagged `disconnected` and treated like a spanning one.
-//! - Moments are computed in exact integer arithmetic (i128) relative to the
-//!   first cell and divided once at the end, so `rg2`, the centroid and the
+//! - Moments are computed in exact integer arithmetic (64-bit where it
+//!   cannot overflow, else 128-bit) relative to the first cell and divided
+//!   once at the end, so `rg2`, the centroid and the
 //!   mass-radius counts are bit-for-bit invariant under translation of the
 //!   cluster and under reordering of its sites.
 //! - NaN marks "undefined", never "missing": `bonds_normalized` for n = 1,
@@ -37,12 +39,16 @@
 //! Costs (n cells): O(n) for [`unwrap`], [`perimeter`] and [`bonds`], and
 //! O(n log n) for [`cluster_shape`] (a sort of squared distances for the
 //! mass-radius counts; O(1) for a single cell); [`fractal_dimension_ensemble`]
-//! is O(number of clusters). Membership queries go to a grid over the
-//! cluster's bounding box (on the torus in a frame shifted so that no cell
-//! lies on the lattice edge), which stays in cache however large the lattice
-//! is; a set that occupies every column or every row of the torus, or that is
-//! much sparser than its bounding box, uses a hash map of its sites instead.
-//! Working buffers are reused per thread. Nothing allocates O(L^2).
+//! is O(number of clusters). Membership is decided in one of three ways,
+//! with identical results (property-tested): up to six cells, pairwise
+//! through minimal images; otherwise in a grid over the cluster's bounding
+//! box (on the torus in a frame shifted so that no cell lies on the lattice
+//! edge), scanned once in raster order, which labels the connected
+//! components with a union-find that rarely has to search; a set that
+//! occupies every column or every row of the torus, or that is much sparser
+//! than its bounding box, uses a hash map of its sites and a breadth-first
+//! walk instead. Working buffers are reused per thread. Nothing allocates
+//! O(L^2).
 
 use crate::lattice::Lattice;
 use crate::params::Boundary;
@@ -62,6 +68,9 @@ pub const ENSEMBLE_MIN_CLUSTERS: usize = 3;
 pub struct Geometry {
     l: usize,
     periodic: bool,
+    /// `u64::MAX / l + 1`: site / L by one multiplication (exact for 32-bit
+    /// sites, Lemire et al. 2019, "Faster remainder by direct computation").
+    inverse: u64,
 }
 
 impl Geometry {
@@ -78,7 +87,11 @@ impl Geometry {
             l.checked_mul(l).is_some_and(|s| s <= u32::MAX as usize),
             "lattice side {l}: l*l overflows a u32 site index"
         );
-        Geometry { l, periodic }
+        Geometry {
+            l,
+            periodic,
+            inverse: u64::MAX / l as u64 + 1,
+        }
     }
 
     /// The lattice side L.
@@ -92,9 +105,11 @@ impl Geometry {
     }
 
     /// Coordinates `(x, y)` of site `s`.
+    #[inline]
     pub fn xy(&self, s: u32) -> (i64, i64) {
-        let s = s as usize;
-        ((s % self.l) as i64, (s / self.l) as i64)
+        let y = ((u128::from(self.inverse) * u128::from(s)) >> 64) as u64;
+        let x = u64::from(s) - y * self.l as u64;
+        (x as i64, y as i64)
     }
 
     /// Site index of in-lattice coordinates `(x, y)`.
@@ -171,28 +186,12 @@ impl SiteSet {
     fn get(&self, s: u32) -> Option<usize> {
         self.index.get(&s).copied()
     }
-
 }
 
 /// One offset of each pair `{d, -d}` of Moore offsets. For L >= 3 the Moore
 /// offset between two sites is unique, so looking in these four directions
 /// from every cell finds each contact exactly once.
 const HALF_MOORE: [(i32, i32); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
-
-/// The eight Moore offsets `(dx, dy)`.
-const MOORE: [(i32, i32); 8] = [
-    (1, 0),
-    (1, 1),
-    (0, 1),
-    (-1, 1),
-    (-1, 0),
-    (-1, -1),
-    (0, -1),
-    (1, -1),
-];
-
-/// Which [`MOORE`] offsets are edge (4-neighbour) offsets.
-const IS_EDGE: [bool; 8] = [true, false, true, false, true, false, true, false];
 
 /// "No cell" in the local grid.
 const EMPTY: u32 = u32::MAX;
@@ -221,10 +220,9 @@ struct Buffers {
     xy: Vec<(i64, i64)>,
     /// Column and row occupancy marks (length L) for the shift search.
     marks: Vec<bool>,
-    /// The local grid (cluster bounding box with a margin of one site) and
-    /// each cell's index in it.
+    /// The local grid: the cluster's bounding box with a margin of one site,
+    /// holding each cell's index in the site slice.
     grid: Vec<u32>,
-    at: Vec<usize>,
     /// Breadth-first walk.
     seen: Vec<bool>,
     queue: Vec<u32>,
@@ -233,8 +231,8 @@ struct Buffers {
     contacts: Vec<(u32, u32, u8)>,
     start: Vec<u32>,
     adj: Vec<(u32, i32, i32)>,
-    /// Squared distances of the mass-radius counts.
-    d2: Vec<i128>,
+    /// Mass-radius counts.
+    mass_radius: MassRadius,
 }
 
 thread_local! {
@@ -255,7 +253,11 @@ fn with_buffers<T>(f: impl FnOnce(&mut Buffers) -> T) -> T {
 /// `None` when every line is occupied. Looks at most `coords.len() + 1` lines
 /// from the first coordinate on. O(n): `marks` (all false between calls) is
 /// set and cleared at the coordinates only.
-fn free_line(coords: impl Iterator<Item = i64> + Clone, l: i64, marks: &mut Vec<bool>) -> Option<i64> {
+fn free_line(
+    coords: impl Iterator<Item = i64> + Clone,
+    l: i64,
+    marks: &mut Vec<bool>,
+) -> Option<i64> {
     if marks.len() != l as usize {
         marks.clear();
         marks.resize(l as usize, false);
@@ -296,13 +298,18 @@ fn scan_grid(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Option<Scan> 
     let l = geom.l as i64;
     buf.xy.clear();
     for &s in sites {
-        assert!((s as usize) < geom.l * geom.l, "site {s} outside a {0}x{0} lattice", geom.l);
+        assert!(
+            (s as usize) < geom.l * geom.l,
+            "site {s} outside a {0}x{0} lattice",
+            geom.l
+        );
         buf.xy.push(geom.xy(s));
     }
     let bbox = |xy: &[(i64, i64)]| {
-        xy.iter().fold((i64::MAX, i64::MIN, i64::MAX, i64::MIN), |(a, b, c, d), &(x, y)| {
-            (a.min(x), b.max(x), c.min(y), d.max(y))
-        })
+        xy.iter().fold(
+            (i64::MAX, i64::MIN, i64::MAX, i64::MIN),
+            |(a, b, c, d), &(x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
+        )
     };
     let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = bbox(&buf.xy);
     // A contact crosses the periodic edge in x only if cells lie in both the
@@ -331,62 +338,81 @@ fn scan_grid(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Option<Scan> 
     }
     buf.grid.clear();
     buf.grid.resize(w * h, EMPTY);
-    buf.at.clear();
     for (i, &(x, y)) in buf.xy.iter().enumerate() {
         let at = (y - y_lo + 1) as usize * w + (x - x_lo + 1) as usize;
-        assert!(buf.grid[at] == EMPTY, "site {} repeated in cluster", sites[i]);
+        assert!(
+            buf.grid[at] == EMPTY,
+            "site {} repeated in cluster",
+            sites[i]
+        );
         buf.grid[at] = i as u32;
-        buf.at.push(at);
     }
-    // One breadth-first walk over the grid, restarted from every cell not
-    // yet reached (which makes the set disconnected): each cell looks at its
-    // eight neighbours once, counting contacts (each seen from both ends)
-    // and the edges that face no cell (the perimeter).
-    let offsets = MOORE.map(|(dx, dy)| dx as isize + dy as isize * w as isize);
+    // One raster scan of the grid. Each cell looks at its four earlier
+    // neighbours (W, NW, N, NE): a cell there is a contact, found exactly
+    // once; contacts along edges (W, N) give the perimeter, `4 n - 2 x` edge
+    // contacts. Connected components are labelled on the way with a
+    // union-find over cell indices, where the scan order makes most cells
+    // join a neighbour's set without any search (the decision tree of Wu,
+    // Otoo & Suzuki 2009): W, NW and NE are all Moore neighbours of N, and W
+    // of NW, so only a cell with NE and (W or NW) but no N joins two sets
+    // that may still be apart.
     let grid = &buf.grid[..];
-    let at = &buf.at[..];
-    buf.seen.clear();
-    buf.seen.resize(n, false);
     buf.queue.clear();
     buf.queue.resize(n, 0);
-    let (seen, queue) = (&mut buf.seen[..], &mut buf.queue[..]);
-    let (mut contacts, mut perimeter, mut tail, mut roots) = (0usize, 0usize, 0usize, 0usize);
-    for root in 0..n {
-        if seen[root] {
-            continue;
-        }
-        roots += 1;
-        seen[root] = true;
-        queue[tail] = root as u32;
-        tail += 1;
-        let mut head = tail - 1;
-        while head < tail {
-            let a = at[queue[head] as usize] as isize;
-            head += 1;
-            for (d, &off) in offsets.iter().enumerate() {
-                let j = grid[(a + off) as usize];
-                if j == EMPTY {
-                    perimeter += usize::from(IS_EDGE[d]);
-                } else {
-                    contacts += 1;
-                    if !seen[j as usize] {
-                        seen[j as usize] = true;
-                        queue[tail] = j;
-                        tail += 1;
+    let parent = &mut buf.queue[..];
+    let (mut bonds, mut edge_contacts, mut components) = (0usize, 0usize, 0usize);
+    let rows = grid.chunks_exact(w);
+    for (above, row) in rows.clone().zip(rows.skip(1)) {
+        for (up, here) in above.windows(3).zip(row.windows(3)) {
+            let c = here[1];
+            if c == EMPTY {
+                continue;
+            }
+            let (west, north_west, north, north_east) = (here[0], up[0], up[1], up[2]);
+            let member = |v: u32| usize::from(v != EMPTY);
+            bonds += member(west) + member(north_west) + member(north) + member(north_east);
+            edge_contacts += member(west) + member(north);
+            let left = if west != EMPTY { west } else { north_west };
+            parent[c as usize] = if north != EMPTY {
+                north
+            } else if left != EMPTY {
+                if north_east != EMPTY {
+                    let (ra, rb) = (find(parent, left), find(parent, north_east));
+                    if ra != rb {
+                        parent[ra.max(rb) as usize] = ra.min(rb);
+                        components -= 1;
                     }
                 }
-            }
+                left
+            } else if north_east != EMPTY {
+                north_east
+            } else {
+                components += 1;
+                c
+            };
         }
     }
     let (x0, y0) = buf.xy[0];
     buf.rel.clear();
-    buf.rel.extend(buf.xy.iter().map(|&(x, y)| (x - x0, y - y0)));
+    buf.rel
+        .extend(buf.xy.iter().map(|&(x, y)| (x - x0, y - y0)));
     Some(Scan {
         spanning: false,
-        disconnected: roots > 1,
-        perimeter,
-        bonds: contacts / 2,
+        disconnected: components > 1,
+        perimeter: 4 * n - 2 * edge_contacts,
+        bonds,
     })
+}
+
+/// The root of `x` in the union-find forest `parent`, halving the path.
+#[inline]
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let up = parent[parent[x as usize] as usize];
+        parent[x as usize] = up;
+        x = up;
+    }
+    x
 }
 
 /// General path: membership from a hash map of the sites; the contacts (four
@@ -443,13 +469,13 @@ fn scan_hashed(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Scan {
     buf.seen.resize(n, false);
     let (mut spanning, mut disconnected) = (false, false);
     let (x0, y0) = sites.first().map_or((0, 0), |&s| geom.xy(s));
-    for root in 0..n {
+    for (root, &site) in sites.iter().enumerate() {
         if buf.seen[root] {
             continue;
         }
         if root > 0 {
             disconnected = true;
-            let (x, y) = geom.xy(sites[root]);
+            let (x, y) = geom.xy(site);
             buf.rel[root] = (x - x0, y - y0);
         }
         buf.seen[root] = true;
@@ -485,23 +511,106 @@ fn scan_hashed(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Scan {
 /// Which path [`scan`] takes.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Path {
-    /// The local grid when it applies, else the hash map.
+    /// The pairwise path, else the local grid when it applies, else the
+    /// hash map.
     Auto,
-    /// Always the hash map (tests compare both paths).
+    /// The local grid when it applies, else the hash map (tests compare
+    /// the paths).
+    #[cfg(test)]
+    Grid,
+    /// Always the hash map.
     #[cfg(test)]
     Hashed,
 }
 
-/// The scan of a non-empty site set: the local grid when it applies, else
-/// the hash map. Both give the same results (the hash-map walk finds the
-/// same positions relative to the first cell whenever the grid applies).
+/// Largest set measured by [`scan_small`].
+const SMALL: usize = 6;
+
+/// Fast path for a few cells (most clusters early in a run): every pair is
+/// compared through its minimal-image displacement. Two cells are in
+/// contact when it is at most 1 in both directions (the Moore offset of two
+/// sites is unique for L >= 3). With `2 (n - 1) < L` a connected set spans
+/// less than half the lattice, so the minimal images from the first cell
+/// are its unwrapped positions and it cannot span. Returns `None` for larger
+/// sets. O(n^2) with n <= [`SMALL`].
+///
+/// # Panics
+/// On a site outside the lattice or a repeated site.
+fn scan_small(geom: &Geometry, sites: &[u32], buf: &mut Buffers) -> Option<Scan> {
+    let n = sites.len();
+    if n > SMALL || 2 * (n - 1) >= geom.l {
+        return None;
+    }
+    let l = geom.l as i64;
+    let image = |d: i64| {
+        if !geom.periodic {
+            d
+        } else if 2 * d > l {
+            d - l
+        } else if 2 * d < -l {
+            d + l
+        } else {
+            d
+        }
+    };
+    let mut xy = [(0i64, 0i64); SMALL];
+    for (p, &s) in xy.iter_mut().zip(sites) {
+        assert!(
+            (s as usize) < geom.l * geom.l,
+            "site {s} outside a {0}x{0} lattice",
+            geom.l
+        );
+        *p = geom.xy(s);
+    }
+    let mut parent = [0u8; SMALL];
+    let (mut bonds, mut edge_contacts, mut components) = (0usize, 0usize, n);
+    for j in 0..n {
+        parent[j] = j as u8;
+        for i in 0..j {
+            let (dx, dy) = (image(xy[j].0 - xy[i].0), image(xy[j].1 - xy[i].1));
+            assert!((dx, dy) != (0, 0), "site {} repeated in cluster", sites[j]);
+            if dx.abs() <= 1 && dy.abs() <= 1 {
+                bonds += 1;
+                edge_contacts += usize::from(dx == 0 || dy == 0);
+                let root = |mut k: u8| {
+                    while parent[k as usize] != k {
+                        k = parent[k as usize];
+                    }
+                    k
+                };
+                let (ri, rj) = (root(i as u8), root(j as u8));
+                if ri != rj {
+                    parent[ri.max(rj) as usize] = ri.min(rj);
+                    components -= 1;
+                }
+            }
+        }
+    }
+    let (x0, y0) = xy[0];
+    buf.rel.clear();
+    buf.rel
+        .extend(xy[..n].iter().map(|&(x, y)| (image(x - x0), image(y - y0))));
+    Some(Scan {
+        spanning: false,
+        disconnected: components > 1,
+        perimeter: 4 * n - 2 * edge_contacts,
+        bonds,
+    })
+}
+
+/// The scan of a non-empty site set: pairwise for a few cells, else the
+/// local grid when it applies, else the hash map. All give the same results
+/// (they find the same positions relative to the first cell whenever the
+/// faster one applies).
 fn scan(geom: &Geometry, sites: &[u32], buf: &mut Buffers, path: Path) -> Scan {
-    let grid = match path {
-        Path::Auto => scan_grid(geom, sites, buf),
+    let fast = match path {
+        Path::Auto => scan_small(geom, sites, buf).or_else(|| scan_grid(geom, sites, buf)),
+        #[cfg(test)]
+        Path::Grid => scan_grid(geom, sites, buf),
         #[cfg(test)]
         Path::Hashed => None,
     };
-    grid.unwrap_or_else(|| scan_hashed(geom, sites, buf))
+    fast.unwrap_or_else(|| scan_hashed(geom, sites, buf))
 }
 
 /// Unwrapped positions of a cluster (through Moore contacts from its first
@@ -524,7 +633,11 @@ pub fn unwrap(geom: &Geometry, sites: &[u32]) -> Unwrapped {
         // Disconnected under the grid path: positions in the shifted frame;
         // report the hash-map path's convention (lattice coordinates relative
         // to the first cell for unreached cells) instead.
-        let sc = if sc.disconnected { scan_hashed(geom, sites, buf) } else { sc };
+        let sc = if sc.disconnected {
+            scan_hashed(geom, sites, buf)
+        } else {
+            sc
+        };
         Unwrapped {
             coords: buf.rel.iter().map(|&(x, y)| (x0 + x, y0 + y)).collect(),
             spanning: sc.spanning,
@@ -622,6 +735,17 @@ impl ClusterShape {
     }
 }
 
+/// `v as f64` (correctly rounded either way), through the single-instruction
+/// 64-bit conversion whenever `v` fits. (`black_box` keeps the compiler from
+/// merging the two branches back into the slow 128-bit conversion.)
+#[inline]
+fn to_f64(v: i128) -> f64 {
+    match i64::try_from(v) {
+        Ok(v) => v as f64,
+        Err(_) => std::hint::black_box(v) as f64,
+    }
+}
+
 /// Exact integer moments of positions relative to the first cell.
 struct Moments {
     n: i128,
@@ -629,23 +753,41 @@ struct Moments {
     sy: i128,
     /// n^2 * Rg^2 = n * sum(x^2 + y^2) - sx^2 - sy^2, exact and >= 0.
     g: i128,
+    /// Largest |coordinate| (bounds the mass-radius arithmetic).
+    max_abs: i64,
 }
 
 impl Moments {
     fn new(rel: &[(i64, i64)]) -> Self {
         let n = rel.len() as i128;
         let (mut sx, mut sy, mut sq) = (0i128, 0i128, 0i128);
-        for &(x, y) in rel {
-            let (x, y) = (x as i128, y as i128);
-            sx += x;
-            sy += y;
-            sq += x * x + y * y;
+        let mut max_abs = 0i64;
+        if rel.len() < 1 << 20 {
+            // |x|, |y| < 2^20 (a connected set of n cells spans at most n - 1
+            // sites; L < 2^16), so the sums fit 64 bits: n * 2 * 2^40 < 2^61.
+            let (mut sx64, mut sy64, mut sq64) = (0i64, 0i64, 0i64);
+            for &(x, y) in rel {
+                sx64 += x;
+                sy64 += y;
+                sq64 += x * x + y * y;
+                max_abs = max_abs.max(x.abs()).max(y.abs());
+            }
+            (sx, sy, sq) = (sx64.into(), sy64.into(), sq64.into());
+        } else {
+            for &(x, y) in rel {
+                max_abs = max_abs.max(x.abs()).max(y.abs());
+                let (x, y) = (x as i128, y as i128);
+                sx += x;
+                sy += y;
+                sq += x * x + y * y;
+            }
         }
         Moments {
             n,
             sx,
             sy,
             g: n * sq - sx * sx - sy * sy,
+            max_abs,
         }
     }
 }
@@ -680,8 +822,35 @@ fn ls_slope(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
     Some((b, se))
 }
 
+/// The grid points `(ln r, ln m(r))` of the mass-radius counts, computed
+/// exactly in the integer type `$t` (see [`mass_radius_dimension`]).
+macro_rules! mass_radius_points {
+    ($t:ty, $rel:expr, $mo:expr, $d2:expr, $xs:expr, $ys:expr) => {{
+        let (n, sx, sy) = ($mo.n as $t, $mo.sx as $t, $mo.sy as $t);
+        let (n2, g2) = (n * n, 2 * $mo.g as $t);
+        // n^2 |p_i - centroid|^2, exact.
+        $d2.clear();
+        $d2.extend($rel.iter().map(|&(x, y)| {
+            let ex = n * x as $t - sx;
+            let ey = n * y as $t - sy;
+            ex * ex + ey * ey
+        }));
+        $d2.sort_unstable();
+        // Grid r = 1..=floor(sqrt(2) Rg): r^2 n^2 <= 2 n^2 Rg^2 = 2 g.
+        let mut r: $t = 1;
+        while r * r * n2 <= g2 {
+            let m = $d2.partition_point(|&v| v <= r * r * n2);
+            if m > 0 {
+                $xs.push((r as f64).ln());
+                $ys.push((m as f64).ln());
+            }
+            r += 1;
+        }
+    }};
+}
+
 /// D_mr from relative positions and their exact moments (see module docs).
-fn mass_radius_dimension(rel: &[(i64, i64)], mo: &Moments, d2: &mut Vec<i128>) -> f64 {
+fn mass_radius_dimension(rel: &[(i64, i64)], mo: &Moments, buf: &mut MassRadius) -> f64 {
     let n2 = mo.n * mo.n;
     // The grid has r_hi = floor(sqrt(2) Rg) radii, at most: too few when
     // r = MASS_RADIUS_MIN_POINTS is already beyond it (no need to count).
@@ -689,29 +858,28 @@ fn mass_radius_dimension(rel: &[(i64, i64)], mo: &Moments, d2: &mut Vec<i128>) -
     if r_min * r_min * n2 > 2 * mo.g {
         return f64::NAN;
     }
-    // n^2 |p_i - centroid|^2, exact.
-    d2.clear();
-    d2.extend(rel.iter().map(|&(x, y)| {
-        let ex = mo.n * x as i128 - mo.sx;
-        let ey = mo.n * y as i128 - mo.sy;
-        ex * ex + ey * ey
-    }));
-    d2.sort_unstable();
-    let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    // Grid r = 1..=floor(sqrt(2) Rg): r^2 n^2 <= 2 n^2 Rg^2 = 2 g.
-    let mut r: i128 = 1;
-    while r * r * n2 <= 2 * mo.g {
-        let m = d2.partition_point(|&v| v <= r * r * n2);
-        if m > 0 {
-            xs.push((r as f64).ln());
-            ys.push((m as f64).ln());
-        }
-        r += 1;
+    let (xs, ys) = (&mut buf.xs, &mut buf.ys);
+    xs.clear();
+    ys.clear();
+    // |n x - sx| <= 2 n max|x|: below 2^31 everything fits 64 bits.
+    if mo.n * (mo.max_abs as i128 + 1) < 1 << 30 {
+        mass_radius_points!(i64, rel, mo, buf.d2_64, xs, ys);
+    } else {
+        mass_radius_points!(i128, rel, mo, buf.d2, xs, ys);
     }
     if xs.len() < MASS_RADIUS_MIN_POINTS {
         return f64::NAN;
     }
-    ls_slope(&xs, &ys).map_or(f64::NAN, |(b, _)| b)
+    ls_slope(xs, ys).map_or(f64::NAN, |(b, _)| b)
+}
+
+/// Buffers of [`mass_radius_dimension`].
+#[derive(Default)]
+struct MassRadius {
+    d2_64: Vec<i64>,
+    d2: Vec<i128>,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
 }
 
 /// All geometric observables of one cluster. O(n log n), O(1) for a single
@@ -764,33 +932,36 @@ fn shape_by(geom: &Geometry, sites: &[u32], path: Path) -> ClusterShape {
             (f64::NAN, (f64::NAN, f64::NAN), f64::NAN)
         } else {
             let mo = Moments::new(&buf.rel);
-            let rg2 = mo.g as f64 / (mo.n * mo.n) as f64;
+            let rg2 = to_f64(mo.g) / to_f64(mo.n * mo.n);
             let (x0, y0) = geom.xy(sites[0]);
             let wrap = |num: i128| {
                 if !geom.periodic {
                     return num;
                 }
                 let modulus = mo.n * geom.l as i128;
+                if (0..modulus).contains(&num) {
+                    return num; // the cluster does not cross the lattice edge
+                }
                 // A 64-bit remainder when the operands fit (always, in practice).
                 match (i64::try_from(num), i64::try_from(modulus)) {
                     (Ok(a), Ok(m)) => i128::from(a.rem_euclid(m)),
                     _ => num.rem_euclid(modulus),
                 }
             };
-            let cx = wrap(mo.n * x0 as i128 + mo.sx) as f64 / mo.n as f64;
-            let cy = wrap(mo.n * y0 as i128 + mo.sy) as f64 / mo.n as f64;
-            let d_mr = mass_radius_dimension(&buf.rel, &mo, &mut buf.d2);
+            let cx = to_f64(wrap(mo.n * x0 as i128 + mo.sx)) / to_f64(mo.n);
+            let cy = to_f64(wrap(mo.n * y0 as i128 + mo.sy)) / to_f64(mo.n);
+            let d_mr = mass_radius_dimension(&buf.rel, &mo, &mut buf.mass_radius);
             (rg2, (cx, cy), d_mr)
         };
-    ClusterShape {
-        n,
-        perimeter,
-        rg2,
-        rg: rg2.sqrt(),
-        bonds,
-        bonds_normalized,
-        centroid,
-        spanning,
+        ClusterShape {
+            n,
+            perimeter,
+            rg2,
+            rg: rg2.sqrt(),
+            bonds,
+            bonds_normalized,
+            centroid,
+            spanning,
             disconnected,
             d_mr,
         }
@@ -841,6 +1012,18 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
+
+    /// The eight Moore offsets `(dx, dy)`.
+    const MOORE: [(i32, i32); 8] = [
+        (1, 0),
+        (1, 1),
+        (0, 1),
+        (-1, 1),
+        (-1, 0),
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+    ];
 
     /// Sites of the cells at plane positions `cells` translated by `(ox, oy)`,
     /// wrapped on the torus (walls: must stay on the lattice).
@@ -930,6 +1113,24 @@ mod tests {
             let c = 5.0 + (k - 1) as f64 / 2.0;
             assert_eq!(s.centroid, (c, 2.0 + c));
             assert!(!s.spanning);
+        }
+    }
+
+    /// The division by multiplication is exact at every site of several
+    /// lattice sides, including the largest site index.
+    #[test]
+    fn site_coordinates_are_exact() {
+        for l in [3usize, 7, 10, 200, 641, 65535] {
+            let g = walls(l);
+            let last = (l * l - 1) as u32;
+            for s in (0..=last).step_by((l * l / 5000).max(1)).chain([last]) {
+                let (x, y) = g.xy(s);
+                assert_eq!(
+                    (x as usize, y as usize),
+                    (s as usize % l, s as usize / l),
+                    "l={l} s={s}"
+                );
+            }
         }
     }
 
@@ -1087,8 +1288,17 @@ mod tests {
     /// grid; sets occupying every column take the hash-map path.
     #[test]
     fn grid_and_hashed_paths_agree() {
-        let shapes = [square(4), chain(7), ell(), vec![(0, 0), (3, 0)], diagonal(5)];
-        for (g, offsets) in [(walls(16), vec![(3, 2), (0, 0)]), (torus(16), vec![(13, 2), (15, 15), (0, 14), (3, 3)])] {
+        let shapes = [
+            square(4),
+            chain(7),
+            ell(),
+            vec![(0, 0), (3, 0)],
+            diagonal(5),
+        ];
+        for (g, offsets) in [
+            (walls(16), vec![(3, 2), (0, 0)]),
+            (torus(16), vec![(13, 2), (15, 15), (0, 14), (3, 3)]),
+        ] {
             for cells in &shapes {
                 for &(ox, oy) in &offsets {
                     let sites = place(&g, cells, ox, oy);
@@ -1101,7 +1311,10 @@ mod tests {
         // Sparse: two far-apart cells (disconnected); a ring (every column).
         let g = torus(40);
         let far = [g.site(0, 0), g.site(20, 20)];
-        assert_eq!(format!("{:?}", shape_by(&g, &far, Path::Auto)), format!("{:?}", shape_by(&g, &far, Path::Hashed)));
+        assert_eq!(
+            format!("{:?}", shape_by(&g, &far, Path::Auto)),
+            format!("{:?}", shape_by(&g, &far, Path::Hashed))
+        );
         with_buffers(|buf| assert!(scan_grid(&g, &place(&g, &chain(40), 0, 3), buf).is_none()));
         with_buffers(|buf| assert!(scan_grid(&g, &place(&g, &chain(39), 5, 3), buf).is_some()));
     }
@@ -1198,6 +1411,22 @@ mod tests {
         );
     }
 
+    /// A chain long enough for the 128-bit mass-radius arithmetic agrees with
+    /// a shorter one computed in 64 bits: both give D_mr = 1.
+    #[test]
+    fn wide_mass_radius_arithmetic() {
+        let g = walls(40_010);
+        let long = cluster_shape(&g, &place(&g, &chain(40_000), 3, 3));
+        let short = cluster_shape(&g, &place(&g, &chain(4_000), 3, 3));
+        assert!((long.d_mr - 1.0).abs() < 0.01, "D_mr = {}", long.d_mr);
+        assert!((short.d_mr - 1.0).abs() < 0.01, "D_mr = {}", short.d_mr);
+        assert_relative_eq!(
+            long.rg2,
+            (40_000f64.powi(2) - 1.0) / 12.0,
+            max_relative = 1e-12
+        );
+    }
+
     /// Random Moore-connected shape of up to `steps + 1` cells, grown from the
     /// origin by adding a Moore neighbour of a random existing cell.
     fn grow(steps: &[(usize, usize)]) -> Vec<(i64, i64)> {
@@ -1214,6 +1443,62 @@ mod tests {
     }
 
     proptest! {
+        /// Arbitrary site sets (any number of components, holes, diagonal
+        /// links), on walls and across the periodic edges: the grid path's
+        /// raster labelling agrees with the hash-map path's walk.
+        #[test]
+        fn paths_agree_on_arbitrary_sets(
+            bits in prop::collection::vec(any::<bool>(), 64),
+            ox in 0i64..20,
+            oy in 0i64..20,
+            periodic in any::<bool>(),
+        ) {
+            let g = if periodic { torus(20) } else { walls(30) };
+            let cells: Vec<(i64, i64)> = (0..64)
+                .filter(|&k| bits[k])
+                .map(|k| ((k % 8) as i64, (k / 8) as i64))
+                .collect();
+            prop_assume!(!cells.is_empty());
+            let sites = place(&g, &cells, ox, oy);
+            let hashed = format!("{:?}", shape_by(&g, &sites, Path::Hashed));
+            prop_assert_eq!(format!("{:?}", shape_by(&g, &sites, Path::Grid)), hashed.clone());
+            prop_assert_eq!(format!("{:?}", shape_by(&g, &sites, Path::Auto)), hashed.clone());
+        }
+
+        /// A few cells anywhere on a small lattice (the pairwise path, with
+        /// minimal images close to half the side) agree with the other paths.
+        #[test]
+        fn few_cells_anywhere_agree(
+            raw in prop::collection::vec((0i64..12, 0i64..12), 1..=6),
+            l in 7usize..13,
+            cluster in any::<bool>(),
+            periodic in any::<bool>(),
+        ) {
+            let g = if periodic { torus(l) } else { walls(l) };
+            let li = l as i64;
+            // Either random positions, or a random walk of Moore steps (a
+            // connected set, possibly across the periodic edges).
+            let mut cells: Vec<(i64, i64)> = Vec::new();
+            let mut at = (raw[0].0 % li, raw[0].1 % li);
+            for &(a, b) in &raw {
+                let p = if cluster {
+                    let d = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)][(a + b) as usize % 8];
+                    let next = (at.0 + d.0, at.1 + d.1);
+                    if periodic { (next.0.rem_euclid(li), next.1.rem_euclid(li)) } else { (next.0.clamp(0, li - 1), next.1.clamp(0, li - 1)) }
+                } else {
+                    (a % li, b % li)
+                };
+                at = p;
+                if !cells.contains(&p) {
+                    cells.push(p);
+                }
+            }
+            let sites: Vec<u32> = cells.iter().map(|&(x, y)| g.site(x, y)).collect();
+            let hashed = format!("{:?}", shape_by(&g, &sites, Path::Hashed));
+            prop_assert_eq!(format!("{:?}", shape_by(&g, &sites, Path::Grid)), hashed.clone());
+            prop_assert_eq!(format!("{:?}", shape_by(&g, &sites, Path::Auto)), hashed.clone());
+        }
+
         #[test]
         fn translation_invariance(
             steps in prop::collection::vec((0usize..64, 0usize..8), 0..24),
