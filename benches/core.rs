@@ -13,10 +13,9 @@
 //!
 //! Run with `cargo bench --bench core` (add `-- --quick` for a fast look).
 
-use cellagg::driver::Simulation;
-use cellagg::engine::{AnyEngine, EngineKind};
-use cellagg::params::Params;
-use cellagg::rules::perform;
+use cellagg::engine::{AnyEngine, EngineKind, Simulation};
+use cellagg::model::params::Params;
+use cellagg::model::rules::{Model, Physics, perform};
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::RngExt;
 use std::hint::black_box;
@@ -61,6 +60,7 @@ fn late_phase_action(c: &mut Criterion) {
     let mut group = c.benchmark_group("late_phase_action");
     group.measurement_time(Duration::from_secs(4));
 
+    let physics = Model::new(&params);
     group.throughput(Throughput::Elements(BATCH));
     group.bench_function(BenchmarkId::new("actions", params.l), |b| {
         b.iter_batched(
@@ -71,10 +71,8 @@ fn late_phase_action(c: &mut Criterion) {
                     let id = *alive
                         .get_index(rng.random_range(0..alive.len()))
                         .expect("in range");
-                    let decision = state
-                        .physics
-                        .decide_sweep(state.clusters.size(id), &mut rng);
-                    black_box(perform(&mut state, id, None, decision, &mut rng));
+                    let decision = physics.decide_sweep(state.clusters.size(id), &mut rng);
+                    black_box(perform(&mut state, &physics, id, None, decision, &mut rng));
                 }
                 (state, rng)
             },

@@ -12,9 +12,9 @@
 //! `cargo bench --bench engines` takes a few minutes, most of it the sweep
 //! engine's long compaction run; pass a group name to run one group.
 
-use cellagg::driver::Simulation;
 use cellagg::engine::EngineKind;
-use cellagg::params::Params;
+use cellagg::engine::Simulation;
+use cellagg::model::params::Params;
 use criterion::{
     BatchSize, BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
 };

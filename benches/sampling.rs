@@ -10,31 +10,23 @@
 //! Run with `cargo bench --bench sampling`; the budget is a ratio
 //! log:20 / lin:4000 below 1.10.
 
-use cellagg::driver::{self, RunOptions};
-use cellagg::engine::EngineKind;
-use cellagg::ensemble::Setup;
-use cellagg::io::records::ReplicaRecord;
+use cellagg::engine::{EngineKind, Simulation};
+use cellagg::model::params::Params;
 use cellagg::observe::census::size_histogram;
+use cellagg::observe::schedule::SampleSpec;
 use cellagg::observe::series::Sample;
-use cellagg::params::Params;
-use cellagg::schedule::SampleSpec;
+use cellagg::run::ensemble::run_replica;
+use cellagg::run::observers::ReplicaRecord;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 
 fn run_with(spec: SampleSpec) -> ReplicaRecord {
-    let setup = Setup::faithful(Params::default(), EngineKind::Kmc);
-    let times = spec.times(setup.params.t_max);
-    let mut sim = setup.simulation(0).expect("default parameters are valid");
+    let params = Params::default();
+    let times = spec.times(params.t_max);
+    let mut sim = Simulation::new(&params, EngineKind::Kmc).expect("default parameters are valid");
     let mut record = ReplicaRecord::default();
-    driver::run(
-        &mut sim,
-        &times,
-        true,
-        &mut [&mut record],
-        &RunOptions::default(),
-    )
-    .expect("in memory");
+    run_replica(&mut sim, &times, &mut [&mut record], None).expect("in memory");
     record
 }
 
@@ -53,10 +45,10 @@ fn default_run(c: &mut Criterion) {
 }
 
 fn one_sample(c: &mut Criterion) {
-    let setup = Setup::faithful(Params::default(), EngineKind::Kmc);
     let mut group = c.benchmark_group("one_sample");
     for t in [0u64, 4000] {
-        let mut sim = setup.simulation(0).expect("default parameters are valid");
+        let mut sim = Simulation::new(&Params::default(), EngineKind::Kmc)
+            .expect("default parameters are valid");
         sim.advance(t as f64);
         group.bench_with_input(BenchmarkId::new("kmc", t), &t, |b, &t| {
             b.iter(|| black_box((Sample::of(&sim.state, t), size_histogram(&sim.state))))

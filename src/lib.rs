@@ -2,7 +2,7 @@
 //!
 //! Aggregation of randomly migrating cells on a non-adhesive surface, after
 //! the cellular automaton of Mukhopadhyay & De. Two engines simulate the same
-//! model (`MODEL.md`, rules M1 to M10):
+//! model (`docs/model.md`, rules M1 to M10):
 //!
 //! - the **sweep engine** ([`engine::sweep`]): the paper's algorithm step by
 //!   step, the ground truth;
@@ -10,17 +10,18 @@
 //!   rates and Gillespie selection in continuous time measured in sweeps; it
 //!   never simulates a certain "stay put".
 //!
-//! The physics of an action (M6, M7) lives only in [`rules`]; engines choose
-//! who acts and advance the clock; the [`driver`] owns the time loop and the
-//! observers.
+//! The physics of an action lives only in [`model::rules`]; engines choose
+//! who acts and advance the clock; the driver ([`run::driver`]) owns the
+//! time loop and the observers.
 //!
-//! Dependencies point one way: CLI -> [`driver`] -> [`engine`] -> [`rules`]
-//! -> [`clusters`], [`energy`], [`lattice`].
+//! Layers, each a folder, imports only downwards: [`model`] (M1-M7) ->
+//! [`engine`] (M5, M8) -> [`observe`] (M9) -> [`io`] -> [`run`]; beside
+//! them [`analysis`] (M10 fits) and, on top, [`validate`] (the validation
+//! suite and its positive controls) and the command line.
 //!
 //! ```
-//! use cellagg::driver::Simulation;
-//! use cellagg::engine::EngineKind;
-//! use cellagg::params::Params;
+//! use cellagg::engine::{EngineKind, Simulation};
+//! use cellagg::model::params::Params;
 //!
 //! // A small system: 60 cells on a 40 x 40 torus, 200 sweeps.
 //! let params = Params::from_sources(None, &["L=40".into(), "n0=60".into(), "t_max=200".into()])?;
@@ -31,23 +32,20 @@
 //! assert_eq!(sim.state.clusters.cells(), 60); // cells are conserved
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
-//! cellagg: aggregation of randomly migrating cells on a non-adhesive surface
-//! (Mukhopadhyay & De), with a faithful sweep engine and an event-driven engine.
 
-pub mod clusters;
-pub mod deposit;
-pub mod driver;
-pub mod energy;
+pub mod analysis;
 pub mod engine;
-pub mod ensemble;
-pub mod fit;
 pub mod io;
-pub mod lattice;
+pub mod model;
 pub mod observe;
-pub mod output;
-pub mod params;
-pub mod rules;
-pub mod schedule;
-pub mod state;
-pub mod stats;
+pub mod run;
 pub mod validate;
+
+/// Crate version.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The git commit the binary was built from, when known.
+pub fn git_commit() -> Option<&'static str> {
+    let c = env!("CELLAGG_GIT_COMMIT");
+    (!c.is_empty()).then_some(c)
+}

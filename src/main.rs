@@ -12,8 +12,10 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             let usage = e.downcast_ref::<cli::UsageError>().is_some()
-                || e.downcast_ref::<cellagg::params::ParamError>().is_some()
-                || e.downcast_ref::<cellagg::state::StateError>().is_some();
+                || e.downcast_ref::<cellagg::model::params::ParamError>()
+                    .is_some()
+                || e.downcast_ref::<cellagg::model::state::StateError>()
+                    .is_some();
             eprintln!("error: {e:#}");
             ExitCode::from(if usage { 2 } else { 1 })
         }

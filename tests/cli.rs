@@ -205,7 +205,7 @@ fn damaged_checkpoints_are_refused_clearly() {
         ("corrupted", flipped, "checksum mismatch"),
         (
             "version",
-            text.replacen("version=1 ", "version=99 ", 1).into_bytes(),
+            text.replacen("version=2 ", "version=99 ", 1).into_bytes(),
             "unsupported checkpoint format version 99",
         ),
         (

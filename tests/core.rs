@@ -13,15 +13,16 @@
 //! - Reproducibility: same seed, same bytes (through the binary); different
 //!   seeds, different trajectories.
 
-use cellagg::clusters::brute_components;
-use cellagg::driver::Simulation;
-use cellagg::energy::brute_total_energy;
+use cellagg::engine::Simulation;
 use cellagg::engine::kmc::Kmc;
 use cellagg::engine::{AnyEngine, EngineKind, SimRng};
-use cellagg::lattice::{DIRS, Lattice};
-use cellagg::params::{Boundary, CriticalSize, Deposition, Neighbourhood, Order, Params};
-use cellagg::rules::{Action, Decision, Outcome, Physics, Variant, perform};
-use cellagg::state::State;
+use cellagg::model::clusters::brute_components;
+use cellagg::model::energy::brute_total_energy;
+use cellagg::model::lattice::{DIRS, Lattice};
+use cellagg::model::params::{Boundary, CriticalSize, Deposition, Neighbourhood, Order, Params};
+use cellagg::model::rates::Decision;
+use cellagg::model::rules::{Action, Model, Outcome, Physics, perform};
+use cellagg::model::state::State;
 use proptest::prelude::*;
 use rand::SeedableRng;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
@@ -366,30 +367,36 @@ fn check_action(
     Ok(())
 }
 
+/// One action of the model's physics (M6, M7) on `state`.
+fn act(
+    state: &mut State,
+    id: u32,
+    chosen: Option<u32>,
+    decision: Decision,
+    rng: &mut SimRng,
+) -> Action {
+    let physics = Model::new(&state.params);
+    perform(state, &physics, id, chosen, decision, rng)
+}
+
 /// The event-driven engine's rate catalogue against the state: every living
 /// cluster with a(n) > 0 is filed under its size, nothing else is filed,
 /// and the total rate is the sum of a(n).
 fn check_catalogue(kmc: &Kmc, state: &State) -> Result<(), String> {
-    let filed = kmc.catalogue().filed();
+    let physics = Model::new(&state.params);
     let c = &state.clusters;
     let mut rate = 0.0;
     for id in 0..c.id_bound() as u32 {
         let n = c.size(id);
-        let a = if c.is_alive(id) {
-            state.physics.rate(n)
-        } else {
-            0.0
-        };
+        let a = if c.is_alive(id) { physics.rate(n) } else { 0.0 };
         rate += a;
         let want = if a > 0.0 { n } else { 0 };
-        if filed[id as usize] != want {
-            return Err(format!(
-                "cluster {id} (size {n}) filed under {}",
-                filed[id as usize]
-            ));
+        let filed = kmc.selection().key_of(id).unwrap_or(0);
+        if filed != want {
+            return Err(format!("cluster {id} (size {n}) filed under {filed}"));
         }
     }
-    let total = kmc.catalogue().total_rate();
+    let total = kmc.total_rate();
     if (total - rate).abs() > 1e-9 * (1.0 + rate) {
         return Err(format!("total rate {total}, recomputed {rate}"));
     }
@@ -712,7 +719,7 @@ fn roll_outcomes(state: &State, x: i32, y: i32) -> BTreeMap<u32, Outcome> {
     for seed in 0..300 {
         let mut s = state.clone();
         let mut rng = SimRng::seed_from_u64(seed);
-        let action = perform(&mut s, id, Some(cell), Decision::Roll, &mut rng);
+        let action = act(&mut s, id, Some(cell), Decision::Roll, &mut rng);
         check_action(state, &s, &action, EngineKind::Sweep).unwrap();
         check_state(&s).unwrap();
         let target = match action.outcome {
@@ -752,7 +759,7 @@ fn a_cell_with_no_empty_neighbour_does_nothing() {
             let mut s = state.clone();
             let mut rng = SimRng::seed_from_u64(seed);
             let id = s.clusters.cluster_of(centre);
-            let action = perform(&mut s, id, Some(centre), Decision::Roll, &mut rng);
+            let action = act(&mut s, id, Some(centre), Decision::Roll, &mut rng);
             assert_eq!(action.outcome, Outcome::NoSite { cell: centre });
             assert_eq!(s.clusters.cell_sites(), state.clusters.cell_sites());
             assert_eq!(s.energy.total(), state.energy.total());
@@ -767,7 +774,7 @@ fn a_cell_with_no_empty_neighbour_does_nothing() {
         let state = hand_built(9, boundary, &corner, |p| p.beta = 1.0);
         let cell = cell_at(&state, 0, 0);
         let mut s = state.clone();
-        let action = perform(
+        let action = act(
             &mut s,
             0,
             Some(cell),
@@ -787,7 +794,7 @@ fn a_cell_with_no_empty_neighbour_does_nothing() {
     let mut s = state.clone();
     let mut rng = SimRng::seed_from_u64(2);
     for cell in 0..49 {
-        let action = perform(&mut s, 0, Some(cell), Decision::Roll, &mut rng);
+        let action = act(&mut s, 0, Some(cell), Decision::Roll, &mut rng);
         assert_eq!(action.outcome, Outcome::NoSite { cell });
     }
     assert_eq!(s.clusters.cell_sites(), state.clusters.cell_sites());
@@ -897,7 +904,7 @@ fn a_cluster_of_size_n_c_never_translates() {
         beta: 0.05,
         ..Params::default()
     };
-    let physics = Physics::new(&params, Variant::Faithful);
+    let physics = Model::new(&params);
     let mut rng = SimRng::seed_from_u64(11);
     let translations = |n: usize, rng: &mut SimRng| {
         let sweep = (0..20_000)
@@ -915,13 +922,10 @@ fn a_cluster_of_size_n_c_never_translates() {
     let (sweep, event) = translations(4, &mut rng);
     assert!(sweep > 4000 && event > 10_000, "{sweep} {event}");
     // n_c = 1: not even single cells move.
-    let still = Physics::new(
-        &Params {
-            n_c: CriticalSize::Finite(1),
-            ..params.clone()
-        },
-        Variant::Faithful,
-    );
+    let still = Model::new(&Params {
+        n_c: CriticalSize::Finite(1),
+        ..params.clone()
+    });
     assert!((0..20_000).all(|_| still.decide_sweep(1, &mut rng) == Decision::Stay));
 
     // Through every engine: a plus-shaped cluster of 5 (and a 4-cell one,
@@ -985,7 +989,7 @@ fn a_translation_touching_two_clusters_merges_all_three() {
         let mut directions = BTreeSet::new();
         for seed in 0..200 {
             let mut s = state.clone();
-            let action = perform(
+            let action = act(
                 &mut s,
                 m,
                 None,
@@ -1020,7 +1024,7 @@ fn a_translation_touching_two_clusters_merges_all_three() {
     assert!(is_rolled(seen.get(&site(&state, 6, 5))));
     for seed in 0..300 {
         let mut s = state.clone();
-        let action = perform(
+        let action = act(
             &mut s,
             0,
             Some(1),
@@ -1049,7 +1053,7 @@ fn translation_directions(state: &State, draws: usize) -> BTreeMap<(i32, i32), u
     let mut counts = BTreeMap::new();
     for _ in 0..draws {
         let mut s = state.clone();
-        let action = perform(&mut s, id, None, Decision::Translate, &mut rng);
+        let action = act(&mut s, id, None, Decision::Translate, &mut rng);
         check_action(state, &s, &action, EngineKind::Sweep).unwrap();
         check_state(&s).unwrap();
         let key = match action.outcome {
@@ -1132,7 +1136,7 @@ fn small_run(seed: u64) -> Params {
 }
 
 /// Cell positions and counters after `small_run(seed)`.
-fn trajectory_end(config: Config, seed: u64) -> (Vec<u32>, cellagg::state::Counters) {
+fn trajectory_end(config: Config, seed: u64) -> (Vec<u32>, cellagg::model::state::Counters) {
     let mut params = small_run(seed);
     let kind = config.apply(&mut params);
     let mut sim = Simulation::new(&params, kind).unwrap();

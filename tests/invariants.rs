@@ -7,11 +7,12 @@
 //! or through the binary:
 //! `cellagg run --set L=40 --set n0=320 --t-max 4300000 --samples log:5 --check-invariants 1000`.
 
-use cellagg::driver::{self, RunError, RunOptions, Simulation};
+use cellagg::engine::Simulation;
 use cellagg::engine::kmc::Kmc;
 use cellagg::engine::{AnyEngine, EngineKind};
-use cellagg::params::{Boundary, CriticalSize, Deposition, Neighbourhood, Order, Params};
-use cellagg::schedule::SampleSpec;
+use cellagg::model::params::{Boundary, CriticalSize, Deposition, Neighbourhood, Order, Params};
+use cellagg::observe::schedule::SampleSpec;
+use cellagg::run::driver::{self, RunError, RunOptions};
 use proptest::prelude::*;
 
 fn check_every(k: u64) -> RunOptions<'static> {

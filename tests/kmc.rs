@@ -3,18 +3,24 @@
 //!
 //! Every statistical test uses fixed seeds and states its significance level
 //! next to the assertion; each comes with a positive control that feeds the
-//! same test a deliberately wrong engine ([`KmcVariant`]) and requires a
+//! same test a deliberately wrong engine (`cellagg::validate::controls`) and requires a
 //! rejection. Run with `cargo test --release --test kmc` (a few seconds).
 
-use cellagg::driver::{self, RunEnd, RunOptions, Simulation};
-use cellagg::engine::kmc::{Kmc, KmcVariant};
+use cellagg::engine::Simulation;
+use cellagg::engine::catalogue::SizeClasses;
+use cellagg::engine::clock::{Clock, Poisson};
+use cellagg::engine::kmc::Kmc;
+use cellagg::engine::select::Selection;
 use cellagg::engine::sweep::Sweep;
 use cellagg::engine::{Engine, EngineKind, SimRng, is_absorbing};
-use cellagg::lattice::Lattice;
-use cellagg::params::{Boundary, CriticalSize, Neighbourhood, Order, Params};
-use cellagg::rules::{Action, Outcome};
-use cellagg::state::State;
-use cellagg::stats::{MIN_EXPECTED, Summary, chi2_homogeneity, ks_one_sample};
+use cellagg::model::lattice::Lattice;
+use cellagg::model::params::{Boundary, CriticalSize, Neighbourhood, Order, Params};
+use cellagg::model::rules::{Action, Outcome};
+use cellagg::model::rules::{Model, Physics};
+use cellagg::model::state::State;
+use cellagg::run::driver::{self, RunEnd, RunOptions};
+use cellagg::validate::controls::{FixedWaitingTime, SizeBiasedPick};
+use cellagg::validate::stats::{MIN_EXPECTED, Summary, chi2_homogeneity, ks_one_sample};
 use proptest::prelude::*;
 use rand::SeedableRng;
 use std::collections::BTreeMap;
@@ -116,9 +122,13 @@ fn fixed_states() -> Vec<(&'static str, State)> {
 // ---------------------------------------------------------------------------
 
 /// Time of the first event of a fresh `kmc` engine from `state` at t = 0.
-fn first_event_time(state: &State, variant: KmcVariant, rng: &mut SimRng) -> f64 {
-    let mut kmc = Kmc::new(state, 0.0);
-    kmc.set_variant(variant);
+fn first_event_time<C: Clock>(state: &State, clock: &C, rng: &mut SimRng) -> f64 {
+    let mut kmc = Kmc::<Model, SizeClasses, C>::with_parts(
+        state,
+        0.0,
+        Model::new(&state.params),
+        clock.clone(),
+    );
     let mut scratch = state.clone();
     // Advancing to t = 0 draws the pending waiting time and stops before it.
     kmc.advance(&mut scratch, rng, 0.0, &mut |_, _| ControlFlow::Break(()));
@@ -126,12 +136,12 @@ fn first_event_time(state: &State, variant: KmcVariant, rng: &mut SimRng) -> f64
 }
 
 /// KS p-value of `draws` first-event times against Exp(R), R the total rate.
-fn waiting_time_p(state: &State, variant: KmcVariant, seed: u64, draws: usize) -> f64 {
-    let r = Kmc::new(state, 0.0).catalogue().total_rate();
+fn waiting_time_p<C: Clock>(state: &State, clock: C, seed: u64, draws: usize) -> f64 {
+    let r = Kmc::new(state, 0.0).total_rate();
     assert!(r > 0.0);
     let mut rng = rng(seed);
     let times: Vec<f64> = (0..draws)
-        .map(|_| first_event_time(state, variant, &mut rng))
+        .map(|_| first_event_time(state, &clock, &mut rng))
         .collect();
     ks_one_sample(&times, |t| 1.0 - (-r * t).exp())
         .expect("valid sample")
@@ -141,14 +151,14 @@ fn waiting_time_p(state: &State, variant: KmcVariant, seed: u64, draws: usize) -
 #[test]
 fn waiting_times_are_exponential_with_the_total_rate() {
     for (i, (name, state)) in fixed_states().iter().enumerate() {
-        let p = waiting_time_p(state, KmcVariant::Faithful, 100 + i as u64, 4000);
+        let p = waiting_time_p(state, Poisson, 100 + i as u64, 4000);
         // Level ALPHA = 0.001, one-sample KS against Exp(R).
         assert!(
             p > ALPHA,
             "{name}: waiting times rejected as Exp(R) at alpha = {ALPHA}: p = {p:.3e}"
         );
         // Positive control: dt = 1/R must be rejected by the same test.
-        let p_control = waiting_time_p(state, KmcVariant::FixedWaitingTime, 100 + i as u64, 4000);
+        let p_control = waiting_time_p(state, FixedWaitingTime, 100 + i as u64, 4000);
         assert!(
             p_control <= ALPHA,
             "{name}: control dt = 1/R not rejected at alpha = {ALPHA}: p = {p_control:.3e}"
@@ -179,10 +189,9 @@ fn key(a: &Action) -> Key {
 }
 
 /// The first event of a fresh `kmc` engine from a copy of `state`.
-fn kmc_next(state: &State, variant: KmcVariant, rng: &mut SimRng) -> Action {
+fn kmc_next<S: Selection>(state: &State, rng: &mut SimRng) -> Action {
     let mut s = state.clone();
-    let mut kmc = Kmc::new(&s, 0.0);
-    kmc.set_variant(variant);
+    let mut kmc = Kmc::<Model, S, Poisson>::with_parts(&s, 0.0, Model::new(&s.params), Poisson);
     kmc.step(&mut s, rng)
         .expect("the fixed states have a positive total rate")
 }
@@ -229,10 +238,10 @@ fn jump_chain_equals_the_random_order_sweep() {
             .map(|_| sweep_next(state, &mut r_sweep))
             .collect();
         let kmc: Vec<Action> = (0..TRIALS)
-            .map(|_| kmc_next(state, KmcVariant::Faithful, &mut r_kmc))
+            .map(|_| kmc_next::<SizeClasses>(state, &mut r_kmc))
             .collect();
         let biased: Vec<Key> = (0..TRIALS)
-            .map(|_| key(&kmc_next(state, KmcVariant::SizeBiasedPick, &mut r_biased)))
+            .map(|_| key(&kmc_next::<SizeBiasedPick>(state, &mut r_biased)))
             .collect();
         for a in sweep.iter().chain(&kmc) {
             assert_ne!(
@@ -281,30 +290,25 @@ fn jump_chain_equals_the_random_order_sweep() {
 /// The catalogue against a recomputation from scratch.
 fn check_catalogue(kmc: &Kmc, state: &State) -> Result<(), TestCaseError> {
     let c = &state.clusters;
-    let fresh: f64 = c
-        .alive()
-        .iter()
-        .map(|&id| state.physics.rate(c.size(id)))
-        .sum();
-    let kept = kmc.catalogue().total_rate();
+    let physics = Model::new(&state.params);
+    let fresh: f64 = c.alive().iter().map(|&id| physics.rate(c.size(id))).sum();
+    let kept = kmc.total_rate();
     prop_assert!(
         (kept - fresh).abs() <= 1e-12 * fresh,
         "total rate {} kept, {} recomputed",
         kept,
         fresh
     );
-    let filed = kmc.catalogue().filed();
-    prop_assert_eq!(filed.len(), c.id_bound());
-    for (id, &n) in filed.iter().enumerate() {
-        let id = id as u32;
-        let expected = if c.is_alive(id) && state.physics.rate(c.size(id)) > 0.0 {
+    for id in 0..c.id_bound() as u32 {
+        let n = kmc.selection().key_of(id).unwrap_or(0);
+        let expected = if c.is_alive(id) && physics.rate(c.size(id)) > 0.0 {
             c.size(id)
         } else {
             0
         };
         prop_assert_eq!(n, expected, "cluster {} filed under the wrong size", id);
     }
-    prop_assert_eq!(kmc.catalogue().check_invariants(), Ok(()));
+    prop_assert_eq!(kmc.selection().check(), Ok(()));
     Ok(())
 }
 
@@ -343,7 +347,7 @@ proptest! {
         check_catalogue(&kmc, &state)?;
         for _ in 0..400 {
             let Some(_) = kmc.step(&mut state, &mut rng) else {
-                prop_assert!(is_absorbing(&state));
+                prop_assert!(is_absorbing(&state, &Model::new(&state.params)));
                 break;
             };
             check_catalogue(&kmc, &state)?;
@@ -482,7 +486,11 @@ fn absorbing_runs_end_at_t_max_without_hanging() {
                     &RunOptions::default(),
                 )
                 .expect("no observer, no check");
-                (end, sim.time(), is_absorbing(&sim.state))
+                (
+                    end,
+                    sim.time(),
+                    is_absorbing(&sim.state, &Model::new(&sim.state.params)),
+                )
             });
             assert_eq!(end, RunEnd::Finished, "{case}, {name}");
             assert_eq!(time, T_MAX as f64, "{case}, {name}: stopped at t = {time}");

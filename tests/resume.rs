@@ -4,12 +4,13 @@
 //! samples, at a sample time, after an arbitrary event, and when a finished
 //! run is extended to a larger t_max.
 
-use cellagg::driver::{self, Checkpoints, RunEnd, RunOptions, Simulation};
-use cellagg::engine::{Engine, EngineKind};
+use cellagg::engine::EngineKind;
+use cellagg::engine::Simulation;
 use cellagg::io::checkpoint::{self, Carried, Checkpoint};
-use cellagg::output::TimeseriesObserver;
-use cellagg::params::{Boundary, Order, Params};
-use cellagg::schedule::SampleSpec;
+use cellagg::model::params::{Boundary, Order, Params};
+use cellagg::observe::schedule::SampleSpec;
+use cellagg::run::driver::{self, Checkpoints, RunEnd, RunOptions};
+use cellagg::run::observers::Timeseries;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -73,7 +74,7 @@ fn full_run_checked(
     check_invariants: Option<u64>,
 ) {
     let mut sim = Simulation::new(params, kind).unwrap();
-    let mut series = TimeseriesObserver::open(dir, false).unwrap();
+    let mut series = Timeseries::open(dir, false).unwrap();
     let save = |t: u64, sim: &Simulation| {
         Checkpoint::capture(sim, spec, every)
             .write(&checkpoint::periodic_path(dir, t))
@@ -104,7 +105,7 @@ fn resume(ckpt: &Path, out: &Path, t_max: Option<u64>) -> Simulation {
     let carried =
         checkpoint::carry_timeseries(ckpt.parent().unwrap(), out, ck.time(), &times).unwrap();
     assert!(matches!(carried, Carried::Rows(_)));
-    let mut series = TimeseriesObserver::open(out, true).unwrap();
+    let mut series = Timeseries::open(out, true).unwrap();
     let end = driver::run(
         &mut sim,
         &times,
@@ -182,7 +183,7 @@ fn a_cut_after_an_arbitrary_event_resumes_byte_identically() {
         std::fs::create_dir_all(&cut_dir).unwrap();
         let mut sim = Simulation::new(&params, kind).unwrap();
         let times = spec.times(params.t_max);
-        let mut series = TimeseriesObserver::open(&cut_dir, false).unwrap();
+        let mut series = Timeseries::open(&cut_dir, false).unwrap();
         let early: Vec<u64> = times.iter().copied().filter(|&t| t <= 20).collect();
         driver::run(
             &mut sim,

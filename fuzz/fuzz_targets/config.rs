@@ -3,8 +3,8 @@
 //! Every outcome must be a value or an error, never a panic.
 #![no_main]
 
-use cellagg::params::Params;
-use cellagg::schedule::SampleSpec;
+use cellagg::model::params::Params;
+use cellagg::observe::schedule::SampleSpec;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

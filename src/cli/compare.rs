@@ -1,6 +1,6 @@
 //! `cellagg compare`: the validation suite (see `validation/README.md`).
 
-use cellagg::output::VERSION;
+use cellagg::VERSION;
 use cellagg::validate::{self, RunSuiteOptions, report};
 use clap::Args;
 use std::path::PathBuf;
@@ -42,8 +42,7 @@ fn git_state() -> (Option<String>, Option<bool>) {
             .filter(|o| o.status.success())
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
-    let commit =
-        out(&["rev-parse", "HEAD"]).or_else(|| cellagg::output::git_commit().map(str::to_string));
+    let commit = out(&["rev-parse", "HEAD"]).or_else(|| cellagg::git_commit().map(str::to_string));
     let dirty = out(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty());
     (commit, dirty)
 }

@@ -4,13 +4,14 @@ use super::UsageError;
 use super::run::{ParamArgs, parse_samples};
 use anyhow::Context;
 use cellagg::engine::EngineKind;
-use cellagg::ensemble::{Setup, run_replicas_observed};
-use cellagg::io::records::{
-    EnsembleInfo, ReplicaRecord, replica_dir, write_ensemble_csv, write_ensemble_info,
+use cellagg::engine::Simulation;
+use cellagg::observe::schedule::SampleSpec;
+use cellagg::run::ensemble::{
+    EnsembleInfo, par_replicas, run_replica, write_ensemble_csv, write_ensemble_info,
     write_ensemble_sizes_csv,
 };
-use cellagg::output::{VERSION, git_commit};
-use cellagg::schedule::SampleSpec;
+use cellagg::run::observers::{ReplicaRecord, replica_dir};
+use cellagg::{VERSION, git_commit};
 use clap::Args;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -56,7 +57,6 @@ pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
     let started = Instant::now();
     let times = args.samples.times(params.t_max);
-    let setup = Setup::faithful(params.clone(), args.engine);
     let total = args.replicas * params.t_max;
     let bar = if args.quiet || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()
@@ -73,14 +73,14 @@ pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
         bar
     };
     let progress = |sweeps: f64| bar.inc(sweeps.round() as u64);
-    let records = run_replicas_observed(
-        &setup,
-        0..args.replicas,
-        &times,
-        args.threads,
-        &|_| ReplicaRecord::default(),
-        &progress,
-    )?;
+    let records: Vec<ReplicaRecord> = par_replicas(0..args.replicas, args.threads, |k| {
+        let mut sim = Simulation::replica(&params, args.engine, k)?;
+        let mut record = ReplicaRecord::default();
+        run_replica(&mut sim, &times, &mut [&mut record], Some(&progress))?;
+        Ok::<_, anyhow::Error>(record)
+    })
+    .into_iter()
+    .collect::<Result<_, _>>()?;
     bar.finish_and_clear();
     for (k, r) in records.iter().enumerate() {
         let dir = replica_dir(&args.out, k as u64);

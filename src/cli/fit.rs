@@ -1,7 +1,7 @@
 //! `cellagg fit DIR`: the theory fits of MODEL.md M10.
 
 use super::UsageError;
-use cellagg::fit::{fit_dir_window, write_fit_json, write_theory_csv};
+use cellagg::analysis::fit::{fit_dir_window, write_fit_json, write_theory_csv};
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;

@@ -2,8 +2,8 @@
 //! and per-cluster tables (formats in `cellagg::io::records`).
 
 use super::UsageError;
-use cellagg::driver::Observer;
-use cellagg::io::records::{ClusterTableObserver, SnapshotObserver};
+use cellagg::run::driver::Observer;
+use cellagg::run::observers::{ClusterTables, Snapshots};
 use clap::Args;
 use std::path::Path;
 
@@ -49,13 +49,10 @@ impl RecordArgs {
     pub fn observers(&self, dir: &Path) -> Vec<Box<dyn Observer>> {
         let mut out: Vec<Box<dyn Observer>> = Vec::new();
         if !self.snapshots.is_empty() {
-            out.push(Box::new(SnapshotObserver::new(
-                dir,
-                self.snapshots.iter().copied(),
-            )));
+            out.push(Box::new(Snapshots::at(dir, self.snapshots.iter().copied())));
         }
         if !self.clusters_at.is_empty() {
-            out.push(Box::new(ClusterTableObserver::new(
+            out.push(Box::new(ClusterTables::at(
                 dir,
                 self.clusters_at.iter().copied(),
             )));

@@ -12,11 +12,12 @@
 use super::records::RecordArgs;
 use super::{UsageError, session};
 use anyhow::Context;
-use cellagg::driver::{self, AtTimes, Checkpoints, Observer, RunOptions};
-use cellagg::engine::{Engine, EngineKind};
+use cellagg::engine::EngineKind;
 use cellagg::io::checkpoint::{self, Carried, Checkpoint};
-use cellagg::io::records::SizesObserver;
-use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
+use cellagg::run::driver::{self, AtTimes, Checkpoints, Observer, RunOptions};
+use cellagg::run::observers::{Sizes, Timeseries};
+use cellagg::run::session::{RunInfo, write_run_info};
+use cellagg::{VERSION, git_commit};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -150,9 +151,9 @@ pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
         notes,
     };
     write_run_info(&out, &info)?;
-    let series = TimeseriesObserver::open(&out, true)
+    let series = Timeseries::open(&out, true)
         .with_context(|| format!("cannot write {}", out.join("timeseries.csv").display()))?;
-    let sizes = SizesObserver::open(&out, true)
+    let sizes = Sizes::open(&out, true)
         .with_context(|| format!("cannot write {}", out.join("sizes.csv").display()))?;
     // As in `run`: samples go to timeseries.csv and sizes.csv; snapshots
     // and per-cluster tables add stops of their own.

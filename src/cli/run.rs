@@ -3,12 +3,14 @@
 use super::records::RecordArgs;
 use super::{UsageError, session};
 use anyhow::Context;
-use cellagg::driver::{self, AtTimes, Checkpoints, Observer, RunOptions, Simulation};
 use cellagg::engine::EngineKind;
-use cellagg::io::records::SizesObserver;
-use cellagg::output::{RunInfo, TimeseriesObserver, VERSION, git_commit, write_run_info};
-use cellagg::params::Params;
-use cellagg::schedule::SampleSpec;
+use cellagg::engine::Simulation;
+use cellagg::model::params::Params;
+use cellagg::observe::schedule::SampleSpec;
+use cellagg::run::driver::{self, AtTimes, Checkpoints, Observer, RunOptions};
+use cellagg::run::observers::{Sizes, Timeseries};
+use cellagg::run::session::{RunInfo, write_run_info};
+use cellagg::{VERSION, git_commit};
 use clap::Args;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -78,7 +80,7 @@ pub struct OutputArgs {
 
 pub fn parse_samples(s: &str) -> Result<SampleSpec, String> {
     s.parse()
-        .map_err(|e: cellagg::schedule::SampleSpecError| e.to_string())
+        .map_err(|e: cellagg::observe::schedule::SampleSpecError| e.to_string())
 }
 
 /// Arguments of `cellagg run`.
@@ -142,9 +144,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         notes: Vec::new(),
     };
     write_run_info(&args.out, &info)?;
-    let series = TimeseriesObserver::open(&args.out, false)
+    let series = Timeseries::open(&args.out, false)
         .with_context(|| format!("cannot write {}", args.out.join("timeseries.csv").display()))?;
-    let sizes = SizesObserver::open(&args.out, false)
+    let sizes = Sizes::open(&args.out, false)
         .with_context(|| format!("cannot write {}", args.out.join("sizes.csv").display()))?;
     // Samples go to timeseries.csv and sizes.csv; snapshots and per-cluster
     // tables add stops of their own.

@@ -12,10 +12,11 @@
 //! written atomically or row by row.
 
 use super::UsageError;
-use cellagg::driver::{RunEnd, Simulation};
+use cellagg::engine::Simulation;
 use cellagg::io::checkpoint::{self, Checkpoint};
-use cellagg::output::{RunInfo, write_run_info};
-use cellagg::schedule::SampleSpec;
+use cellagg::observe::schedule::SampleSpec;
+use cellagg::run::driver::RunEnd;
+use cellagg::run::session::{RunInfo, write_run_info};
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;

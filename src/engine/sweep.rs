@@ -3,20 +3,23 @@
 //!
 //! Cost of one sweep: `cells` shuffles all n0 cells (O(n0)) and lets each
 //! cluster act once; `clusters` shuffles the N clusters (O(N)); `random`
-//! makes about N attempts. Each action is one call into [`crate::rules`].
+//! makes about N attempts. Each action is one call into [`crate::model::rules`].
 //! When no cluster can change any more (zero total rate) the engine jumps to
 //! the requested time instead of drawing stay-puts forever.
 
-use super::{Engine, EngineKind, OnAction, Reached, SimRng, is_absorbing};
-use crate::params::Order;
-use crate::rules::{Decision, perform};
-use crate::state::State;
+use super::clock::{attempt_duration, snap};
+use super::{Engine, OnAction, Reached, SimRng, is_absorbing};
+use crate::model::params::Order;
+use crate::model::rates::Decision;
+use crate::model::rules::{Model, Physics, perform};
+use crate::model::state::{InvariantError, State};
 use rand::RngExt;
 use std::ops::ControlFlow;
 
 /// Sweep engine state: the clock and reusable buffers.
 #[derive(Clone, Debug)]
-pub struct Sweep {
+pub struct Sweep<P = Model> {
+    physics: P,
     order: Order,
     time: f64,
     /// Sweep stamp per cluster id: equal to `stamp` once it acted.
@@ -26,10 +29,18 @@ pub struct Sweep {
 }
 
 impl Sweep {
-    /// A sweep engine for `state`, starting at `time` (an integer except
-    /// for the `random` order).
+    /// The model's sweep engine for `state`, starting at `time` (an integer
+    /// except for the `random` order).
     pub fn new(state: &State, time: f64) -> Sweep {
+        Sweep::with_physics(state, time, Model::new(&state.params))
+    }
+}
+
+impl<P: Physics> Sweep<P> {
+    /// A sweep engine acting through `physics`.
+    pub fn with_physics(state: &State, time: f64, physics: P) -> Sweep<P> {
         Sweep {
+            physics,
             order: state.params.order,
             time,
             acted: vec![0; state.clusters.id_bound()],
@@ -74,8 +85,8 @@ impl Sweep {
                 continue;
             }
             self.acted[id as usize] = self.stamp;
-            let decision = state.physics.decide_sweep(state.clusters.size(id), rng);
-            let action = perform(state, id, chosen, decision, rng);
+            let decision = self.physics.decide_sweep(state.clusters.size(id), rng);
+            let action = perform(state, &self.physics, id, chosen, decision, rng);
             // A merged cluster counts as acted: one of its parts just did.
             self.acted[action.merge.survivor as usize] = self.stamp;
             go_on &= on_action(state, &action).is_continue();
@@ -98,13 +109,13 @@ impl Sweep {
             let id = *alive
                 .get_index(rng.random_range(0..n_clusters))
                 .expect("index in range");
-            let decision = state.physics.decide_sweep(state.clusters.size(id), rng);
-            let action = perform(state, id, None, decision, rng);
-            self.time = snap(self.time + 1.0 / n_clusters as f64);
+            let decision = self.physics.decide_sweep(state.clusters.size(id), rng);
+            let action = perform(state, &self.physics, id, None, decision, rng);
+            self.time = snap(self.time + attempt_duration(n_clusters));
             if decision != Decision::Stay && on_action(state, &action) == ControlFlow::Break(()) {
                 return Reached::Stopped;
             }
-            if action.changed() && is_absorbing(state) {
+            if action.changed() && is_absorbing(state, &self.physics) {
                 self.time = until;
             }
         }
@@ -112,23 +123,7 @@ impl Sweep {
     }
 }
 
-/// Rounding of the `random` order's clock: a float sum of N terms 1/N lands
-/// a few ulps off the integer (below it for about half of all N), which
-/// would give an extra attempt before the sweep ends. A time within `SNAP`
-/// of an integer is taken to be that integer, where exact arithmetic would
-/// land; the rounding accumulated over one sweep stays far below `SNAP`.
-const SNAP: f64 = 1e-9;
-
-fn snap(t: f64) -> f64 {
-    let r = t.round();
-    if (t - r).abs() < SNAP { r } else { t }
-}
-
-impl Engine for Sweep {
-    fn kind(&self) -> EngineKind {
-        EngineKind::Sweep
-    }
-
+impl<P: Physics> Engine for Sweep<P> {
     fn time(&self) -> f64 {
         self.time
     }
@@ -140,7 +135,7 @@ impl Engine for Sweep {
         until: f64,
         on_action: &mut OnAction<'_>,
     ) -> Reached {
-        if is_absorbing(state) {
+        if is_absorbing(state, &self.physics) {
             self.time = self.time.max(until);
             return Reached::Target;
         }
@@ -153,19 +148,23 @@ impl Engine for Sweep {
             if !go_on {
                 return Reached::Stopped;
             }
-            if is_absorbing(state) {
+            if is_absorbing(state, &self.physics) {
                 self.time = self.time.max(until);
             }
         }
         Reached::Target
     }
+
+    /// The sweep engine keeps nothing between sweeps but its clock.
+    fn check_invariants(&self, _state: &State) -> Result<(), InvariantError> {
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::driver::Simulation;
-    use crate::params::Params;
+    use crate::engine::{EngineKind, Simulation};
+    use crate::model::params::Params;
 
     /// N clusters that never merge within the sweep: exactly N attempts per
     /// sweep, for an N whose float sum of 1/N falls short of 1 (29).

@@ -5,7 +5,7 @@
 //! ASCII header line, then a JSON payload of exactly the announced length:
 //!
 //! ```text
-//! CELLAGG kind=checkpoint version=1 bytes=48213 crc32=1c291ca3\n
+//! CELLAGG kind=checkpoint version=2 bytes=48213 crc32=1c291ca3\n
 //! {"written_by":"0.1.0","time_bits":...,"params":{...},...}
 //! ```
 //!
@@ -17,7 +17,7 @@
 //! (a temporary file in the same folder, synced, then renamed), so a killed
 //! run leaves either the previous checkpoint or the new one, never half of one.
 //!
-//! **Payload** ([`Checkpoint`]): the parameters, the physics variant, the
+//! **Payload** ([`Checkpoint`]): the parameters, the
 //! counters, the RNG state, the clusters with their orders
 //! ([`ClustersParts`]: cell sites by cell id, each cluster's member list and
 //! the order of the living ids, because these orders decide which cluster and
@@ -33,7 +33,7 @@
 //! fractional).
 //!
 //! **Samples.** A checkpoint at time t is written after every sample at or
-//! before t (see [`crate::driver::run`]), so a resume takes the samples
+//! before t (see [`crate::run::driver::run`]), so a resume takes the samples
 //! after t only, and [`carry_timeseries`] keeps the rows at or before t of
 //! the original `timeseries.csv` (dropping any written after the checkpoint,
 //! and any that the new schedule does not contain, e.g. the old t_max when a
@@ -42,24 +42,23 @@
 //!
 //! **Restoring** ([`Checkpoint::restore`]) checks everything it rebuilds:
 //! parameter ranges, cluster tables, Moore-connectivity and separation of
-//! clusters ([`crate::state::State::check_invariants`]), the catalogue
+//! clusters ([`crate::model::state::State::check_invariants`]), the catalogue
 //! against the clusters, the clock. A file with a valid checksum but
 //! inconsistent content is refused, never a panic.
 //!
 //! Cost: O(n0) numbers in the payload (about 10-20 bytes per cell); reading
 //! and restoring is O(L^2 + n0).
 
-use crate::clusters::{Clusters, ClustersParts};
-use crate::driver::Simulation;
-use crate::energy::EnergyField;
-use crate::engine::kmc::{Kmc, KmcVariant};
+use crate::engine::kmc::Kmc;
 use crate::engine::sweep::Sweep;
-use crate::engine::{AnyEngine, Engine, EngineKind, SimRng};
-use crate::lattice::Lattice;
-use crate::params::Params;
-use crate::rules::{Physics, Variant};
-use crate::schedule::SampleSpec;
-use crate::state::{Counters, State};
+use crate::engine::{AnyEngine, Engine, EngineKind, SimRng, Simulation};
+use crate::io::files::write_atomic;
+use crate::model::clusters::{Clusters, ClustersParts};
+use crate::model::energy::EnergyField;
+use crate::model::lattice::Lattice;
+use crate::model::params::Params;
+use crate::model::state::{Counters, State};
+use crate::observe::schedule::SampleSpec;
 use serde::{Deserialize, Serialize};
 use std::io;
 use std::path::{Path, PathBuf};
@@ -68,8 +67,10 @@ use std::path::{Path, PathBuf};
 pub const MAGIC: &str = "CELLAGG";
 /// The `kind` of a checkpoint.
 pub const KIND: &str = "checkpoint";
-/// The payload format version written and read by this crate.
-pub const FORMAT_VERSION: u32 = 1;
+/// The payload format version written by this crate. Version 1 (written
+/// before the validation suite's controls left the model) is still read: its
+/// `variant` fields must say `faithful`.
+pub const FORMAT_VERSION: u32 = 2;
 /// File extension of checkpoints.
 pub const EXTENSION: &str = "ckpt";
 /// Longest header line accepted, in bytes.
@@ -122,8 +123,8 @@ pub enum CheckpointError {
     },
     /// A format version this crate does not read.
     #[error(
-        "unsupported checkpoint format version {found} (this cellagg {} reads version {FORMAT_VERSION})",
-        crate::output::VERSION
+        "unsupported checkpoint format version {found} (this cellagg {} reads versions 1 and {FORMAT_VERSION})",
+        crate::VERSION
     )]
     Version {
         /// The version found.
@@ -171,8 +172,6 @@ pub enum EngineCheckpoint {
         next_event_bits: Option<u64>,
         /// Size classes and their members, in catalogue order.
         catalogue: Vec<(usize, Vec<u32>)>,
-        /// Selection/clock variant (faithful except in positive controls).
-        variant: KmcVariant,
     },
 }
 
@@ -186,8 +185,6 @@ pub struct Checkpoint {
     pub time_bits: u64,
     /// Every parameter; `t_max` is the run's current end.
     pub params: Params,
-    /// Physics variant (faithful except in positive controls).
-    pub variant: Variant,
     /// Action counters.
     pub counters: Counters,
     /// The random stream.
@@ -214,15 +211,13 @@ impl Checkpoint {
             AnyEngine::Sweep(_) => EngineCheckpoint::Sweep,
             AnyEngine::Kmc(k) => EngineCheckpoint::Kmc {
                 next_event_bits: k.next_event().map(f64::to_bits),
-                catalogue: k.catalogue().to_parts(),
-                variant: k.variant(),
+                catalogue: k.selection().to_parts(),
             },
         };
         Checkpoint {
-            written_by: crate::output::VERSION.to_string(),
+            written_by: crate::VERSION.to_string(),
             time_bits: sim.time().to_bits(),
             params: sim.state.params.clone(),
-            variant: sim.state.physics.variant(),
             counters: sim.state.counters,
             rng: sim.rng.clone(),
             clusters: sim.state.clusters.to_parts(),
@@ -280,7 +275,6 @@ impl Checkpoint {
             energy.add(&lattice, s);
         }
         let state = State {
-            physics: Physics::new(&params, self.variant),
             params,
             lattice,
             clusters,
@@ -293,7 +287,6 @@ impl Checkpoint {
             EngineCheckpoint::Kmc {
                 next_event_bits,
                 catalogue,
-                variant,
             } => {
                 let next_event = next_event_bits.map(f64::from_bits);
                 if let Some(t) = next_event
@@ -303,7 +296,7 @@ impl Checkpoint {
                         "pending event at t = {t} lies before the clock ({time})"
                     )));
                 }
-                let kmc = Kmc::restore(&state, time, next_event, catalogue.clone(), *variant)
+                let kmc = Kmc::restore(&state, time, next_event, catalogue.clone())
                     .map_err(|e| bad(format!("rate catalogue: {e}")))?;
                 AnyEngine::Kmc(kmc)
             }
@@ -331,8 +324,43 @@ impl Checkpoint {
 
     /// Reads a whole file: header checks, checksum, payload.
     pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
-        let payload = check_envelope(bytes)?;
+        let (version, payload) = check_envelope(bytes)?;
+        if version == 1 {
+            return Checkpoint::decode_version_1(payload);
+        }
         Checkpoint::decode_payload(payload)
+    }
+
+    /// A version-1 payload: the version-2 fields plus a physics `variant`
+    /// and a kmc `variant`, both `faithful` except in the validation suite's
+    /// positive controls, whose checkpoints are refused.
+    fn decode_version_1(payload: &[u8]) -> Result<Checkpoint, CheckpointError> {
+        let payload_error = |e: serde_json::Error| CheckpointError::Payload(e.to_string());
+        let mut doc: serde_json::Value = serde_json::from_slice(payload).map_err(payload_error)?;
+        let take_variant = |value: Option<&mut serde_json::Value>, what: &str| {
+            let removed = value
+                .and_then(|v| v.as_object_mut())
+                .and_then(|o| o.remove("variant"));
+            match removed.as_ref().and_then(|v| v.as_str()) {
+                Some("faithful") => Ok(()),
+                Some(other) => Err(CheckpointError::Inconsistent(format!(
+                    "a version-1 checkpoint of a deliberately wrong {what} ({other:?}, a \
+                     validation control), not of the model"
+                ))),
+                None => Err(CheckpointError::Payload(format!(
+                    "version-1 checkpoint without its {what} `variant` field"
+                ))),
+            }
+        };
+        take_variant(Some(&mut doc), "physics")?;
+        let kmc = doc
+            .get("engine")
+            .and_then(|e| e.get("kind"))
+            .is_some_and(|k| k == "kmc");
+        if kmc {
+            take_variant(doc.get_mut("engine"), "event selection or clock")?;
+        }
+        serde_json::from_value(doc).map_err(payload_error)
     }
 
     /// Decodes the JSON payload alone (no header, no checksum).
@@ -342,7 +370,7 @@ impl Checkpoint {
 
     /// Writes the checkpoint to `path` atomically.
     pub fn write(&self, path: &Path) -> Result<(), CheckpointError> {
-        crate::output::write_atomic(path, &self.encode()).map_err(|source| CheckpointError::Write {
+        write_atomic(path, &self.encode()).map_err(|source| CheckpointError::Write {
             path: path.display().to_string(),
             source,
         })
@@ -358,8 +386,9 @@ impl Checkpoint {
     }
 }
 
-/// Checks the header line, the length and the checksum; returns the payload.
-fn check_envelope(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
+/// Checks the header line, the length and the checksum; returns the format
+/// version (1 or [`FORMAT_VERSION`]) and the payload.
+fn check_envelope(bytes: &[u8]) -> Result<(u32, &[u8]), CheckpointError> {
     let magic = format!("{MAGIC} ");
     let prefix = &bytes[..bytes.len().min(magic.len())];
     if !magic.as_bytes().starts_with(prefix) || bytes.is_empty() {
@@ -394,7 +423,7 @@ fn check_envelope(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
         });
     }
     let version: u32 = field("version")?.parse().map_err(|_| malformed())?;
-    if version != FORMAT_VERSION {
+    if version != FORMAT_VERSION && version != 1 {
         return Err(CheckpointError::Version { found: version });
     }
     let len: u64 = field("bytes")?.parse().map_err(|_| malformed())?;
@@ -423,7 +452,7 @@ fn check_envelope(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
             found: actual,
         });
     }
-    Ok(payload)
+    Ok((version, payload))
 }
 
 /// What [`carry_timeseries`] did.
@@ -465,7 +494,7 @@ pub fn carry_rows(
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
             let to = to_dir.join(name);
             if to.exists() {
-                crate::output::write_atomic(&to, b"")?;
+                write_atomic(&to, b"")?;
             }
             return Ok(Carried::Missing);
         }
@@ -505,7 +534,7 @@ pub fn carry_rows(
             }
         }
     }
-    crate::output::write_atomic(&to_dir.join(name), &out)?;
+    write_atomic(&to_dir.join(name), &out)?;
     Ok(Carried::Rows(rows))
 }
 
@@ -560,7 +589,7 @@ mod tests {
         flipped[n - 5] ^= 0x01;
         assert!(err(&flipped).contains("checksum mismatch"));
         let text = String::from_utf8(bytes.clone()).unwrap();
-        let other = text.replacen("version=1", "version=7", 1);
+        let other = text.replacen("version=2", "version=7", 1);
         assert!(err(other.as_bytes()).contains("unsupported checkpoint format version 7"));
         let other = text.replacen("kind=checkpoint", "kind=snapshot", 1);
         assert!(err(other.as_bytes()).contains("wrong kind of file"));
@@ -590,5 +619,45 @@ mod tests {
         }
         let e = cat.restore().unwrap_err().to_string();
         assert!(e.contains("not filed"), "{e}");
+    }
+
+    /// Re-signs a payload under a header of format `version`.
+    fn signed(version: u32, payload: &[u8]) -> Vec<u8> {
+        let crc = crc32fast::hash(payload);
+        let mut out = format!(
+            "{MAGIC} kind={KIND} version={version} bytes={} crc32={crc:08x}\n",
+            payload.len()
+        )
+        .into_bytes();
+        out.extend_from_slice(payload);
+        out
+    }
+
+    #[test]
+    fn version_1_files_are_read_and_control_ones_refused() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/checkpoints");
+        for engine in ["kmc", "sweep"] {
+            let bytes = std::fs::read(dir.join(format!("v1-{engine}.ckpt"))).unwrap();
+            let ck = Checkpoint::decode(&bytes).unwrap();
+            assert_eq!(ck.engine_kind().to_string(), engine);
+            let mut sim = ck.restore().unwrap();
+            sim.advance(40.0);
+            sim.check_invariants().unwrap();
+            // The same payload as a control's: refused, naming the variant.
+            let (_, payload) = check_envelope(&bytes).unwrap();
+            let text = String::from_utf8(payload.to_vec()).unwrap();
+            let control =
+                text.replacen("\"variant\":\"faithful\"", "\"variant\":\"ignore-veto\"", 1);
+            assert_ne!(control, text);
+            let e = Checkpoint::decode(&signed(1, control.as_bytes()))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("ignore-veto") && e.contains("control"), "{e}");
+            // Version 2 has no variant fields at all.
+            let e = Checkpoint::decode(&signed(2, payload))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("variant"), "{e}");
+        }
     }
 }

@@ -19,8 +19,8 @@
 //! [`super::geometry`]).
 
 use super::geometry::{ClusterShape, Geometry, cluster_shape};
-use crate::params::{CriticalSize, Params};
-use crate::state::State;
+use crate::model::params::{CriticalSize, Params};
+use crate::model::state::State;
 
 /// One cluster at a sample time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,7 +86,7 @@ pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
         f(Measured {
             id: id as u32,
             aggregate: is_aggregate(&state.params, n),
-            mobile: state.params.n_c.allows(n),
+            mobile: crate::model::rates::mobile(state.params.n_c, n),
             shape: cluster_shape(&geom, &sites[range]),
         });
     }
@@ -111,9 +111,9 @@ pub fn size_histogram(state: &State) -> Vec<(usize, usize)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lattice::Lattice;
+    use crate::model::lattice::Lattice;
+    use crate::model::params::Boundary;
     use crate::observe::geometry::cluster_shape;
-    use crate::params::Boundary;
 
     fn state(l: usize, boundary: Boundary, cells: &[(i32, i32)], n_c: CriticalSize) -> State {
         let params = Params {

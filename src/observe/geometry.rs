@@ -50,8 +50,8 @@
 //! walk instead. Working buffers are reused per thread. Nothing allocates
 //! O(L^2).
 
-use crate::lattice::Lattice;
-use crate::params::Boundary;
+use crate::model::lattice::Lattice;
+use crate::model::params::Boundary;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::f64::consts::PI;

@@ -14,4 +14,5 @@
 
 pub mod census;
 pub mod geometry;
+pub mod schedule;
 pub mod series;

@@ -34,7 +34,7 @@
 
 use super::census::{Measured, for_each_cluster};
 use super::geometry::{ClusterShape, fractal_dimension_ensemble};
-use crate::state::State;
+use crate::model::state::State;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
@@ -359,12 +359,8 @@ impl CsvSeries {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::driver::{self, RunOptions};
-    use crate::engine::EngineKind;
-    use crate::ensemble::{Collect, Setup};
-    use crate::lattice::Lattice;
-    use crate::params::{Boundary, CriticalSize, Params};
-    use crate::rules::Variant;
+    use crate::model::lattice::Lattice;
+    use crate::model::params::{Boundary, CriticalSize, Params};
     use std::f64::consts::PI;
 
     fn state(l: usize, cells: &[(i32, i32)]) -> State {
@@ -414,7 +410,7 @@ mod tests {
     #[test]
     fn undefined_columns_are_listed() {
         let empty = Sample::of(&state(20, &[(1, 1)]), 0);
-        let names: Vec<String> = crate::ensemble::sample_columns(&empty)
+        let names: Vec<String> = crate::run::ensemble::sample_columns(&empty)
             .into_iter()
             .map(|(n, _)| n)
             .collect();
@@ -424,7 +420,7 @@ mod tests {
         // A ring around the torus alone: every geometric mean is empty.
         let ring: Vec<(i32, i32)> = (0..20).map(|x| (x, 3)).collect();
         for s in [empty, Sample::of(&state(20, &ring), 0)] {
-            for (name, v) in crate::ensemble::sample_columns(&s) {
+            for (name, v) in crate::run::ensemble::sample_columns(&s) {
                 assert!(
                     v.is_finite() || Sample::MAY_BE_UNDEFINED.contains(&name.as_str()),
                     "{name}"
@@ -452,35 +448,5 @@ mod tests {
         w.serialize(&s).unwrap();
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
         assert!(text.contains(",NaN,"), "{text}");
-    }
-
-    /// The positive control that ignores the connectivity veto leaves
-    /// clusters disconnected without relabelling; sampling must flag them,
-    /// not panic.
-    #[test]
-    fn ignore_veto_control_is_flagged_not_panicking() {
-        let params = Params {
-            l: 24,
-            n0: 150,
-            beta: 0.5,
-            t_max: 300,
-            ..Params::default()
-        };
-        let mut setup = Setup::faithful(params, EngineKind::Sweep);
-        setup.variant = Variant::IgnoreVeto;
-        let mut sim = setup.simulation(0).unwrap();
-        let mut collect = Collect::default();
-        let times: Vec<u64> = (0..=300).step_by(10).collect();
-        driver::run(
-            &mut sim,
-            &times,
-            true,
-            &mut [&mut collect],
-            &RunOptions::default(),
-        )
-        .unwrap();
-        let flagged: usize = collect.0.iter().map(|s| s.disconnected).sum();
-        assert!(flagged > 0, "the control produced no disconnected cluster");
-        assert!(collect.0.iter().all(|s| s.spanning_all >= s.disconnected));
     }
 }

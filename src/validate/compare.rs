@@ -13,7 +13,7 @@
 //!   Kolmogorov-Smirnov p-value is reported beside it but not counted;
 //! - `size_distribution`: chi-square homogeneity of the pooled cluster-size
 //!   distributions at the distribution times, sizes pooled left to right to
-//!   expected counts >= 5 ([`crate::stats::chi2_homogeneity`]). Clusters of
+//!   expected counts >= 5 ([`crate::validate::stats::chi2_homogeneity`]). Clusters of
 //!   one replica are not independent draws (their sizes sum to n0), so the
 //!   statistic is divided by the Rao-Scott first-order design effect
 //!   (the mean, over bins, of the ratio of the between-replica variance of
@@ -41,7 +41,7 @@ use super::{
     Agreement, BOUND_FROM, CLOCK_OBSERVABLES, CUMULATIVE, Case, Control, DIST_OBSERVABLES,
     EVENT_OBSERVABLES, Ensemble, MEAN_OBSERVABLES, MIN_VALUES, bound_of,
 };
-use crate::stats::{self, MIN_EXPECTED, Summary};
+use crate::validate::stats::{self, MIN_EXPECTED, Summary};
 use indexmap::IndexMap;
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};

@@ -86,19 +86,23 @@
 //! not depend on the number of threads; the statistics cost milliseconds.
 
 pub mod compare;
+pub mod controls;
 pub mod report;
+pub mod stats;
 
-use crate::driver::{self, Observer, RunOptions, Simulation};
-use crate::engine::EngineKind;
-use crate::engine::kmc::KmcVariant;
-use crate::ensemble::{Collect, Setup};
+pub use controls::{BETA_FACTOR, CONTROLS, Control};
+
+use crate::engine::{AnyEngine, EngineKind, Simulation};
+use crate::model::params::{Boundary, CriticalSize, Neighbourhood, Order, Params};
+use crate::model::rules::{Model, Physics};
+use crate::model::state::State;
+use crate::model::state::StateError;
+use crate::observe::schedule::SampleSpec;
 use crate::observe::series::Sample;
-use crate::params::{Boundary, CriticalSize, Neighbourhood, Order, Params};
-use crate::rules::Variant;
-use crate::schedule::SampleSpec;
-use crate::state::StateError;
+use crate::run::driver::Observer;
+use crate::run::ensemble::{Collect, par_replicas, run_replica};
+use controls::BoxedEngine;
 use indexmap::IndexMap;
-use rayon::prelude::*;
 use serde::Serialize;
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -229,70 +233,30 @@ impl Agreement {
     }
 }
 
-/// A deliberately wrong engine that the suite must reject.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Control {
-    /// Waiting time 1/R instead of Exp(R).
-    FixedWaitingTime,
-    /// Mobility mu/n^2 instead of mu/n.
-    MobilityInverseSquare,
-    /// beta multiplied by 1.2.
-    BetaScaled,
-    /// Rolls that ignore the connectivity veto.
-    IgnoreVeto,
-    /// Clusters picked with probability proportional to n a(n).
-    SizeBiasedPick,
+/// What an ensemble runs: one of the model's engines, or a control.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Candidate {
+    /// The model, with this engine (its sweep order from the parameters).
+    Engine(EngineKind),
+    /// A deliberately wrong engine.
+    Control(Control),
 }
 
-/// Every control, in report order.
-pub const CONTROLS: [Control; 5] = [
-    Control::FixedWaitingTime,
-    Control::MobilityInverseSquare,
-    Control::BetaScaled,
-    Control::IgnoreVeto,
-    Control::SizeBiasedPick,
-];
-
-/// Factor applied to beta by [`Control::BetaScaled`].
-pub const BETA_FACTOR: f64 = 1.2;
-
-impl Control {
-    /// Name used in reports.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Control::FixedWaitingTime => "fixed-waiting-time",
-            Control::MobilityInverseSquare => "mobility-inverse-square",
-            Control::BetaScaled => "beta-scaled-1.2",
-            Control::IgnoreVeto => "ignore-veto",
-            Control::SizeBiasedPick => "size-biased-pick",
-        }
-    }
-
-    /// What is wrong, in words.
-    pub fn description(&self) -> &'static str {
-        match self {
-            Control::FixedWaitingTime => "kmc with waiting time 1/R instead of Exp(R)",
-            Control::MobilityInverseSquare => "kmc with mobility mu/n^2 instead of mu/n",
-            Control::BetaScaled => "kmc with beta multiplied by 1.2",
-            Control::IgnoreVeto => "kmc whose rolls ignore the connectivity veto (M7)",
-            Control::SizeBiasedPick => {
-                "kmc picking clusters with probability proportional to n a(n)"
+impl Candidate {
+    /// Replica `k` of `params` at t = 0.
+    pub fn simulation(
+        &self,
+        params: &Params,
+        k: u64,
+    ) -> Result<Simulation<BoxedEngine>, StateError> {
+        match *self {
+            Candidate::Engine(kind) => Simulation::replica_with(params, k, |s: &State| {
+                Box::new(AnyEngine::new(kind, s, 0.0)) as BoxedEngine
+            }),
+            Candidate::Control(c) => {
+                Simulation::replica_with(&c.params(params), k, |s: &State| c.engine(s))
             }
         }
-    }
-
-    /// The wrong engine for `params`.
-    pub fn setup(&self, params: &Params) -> Setup {
-        let mut setup = Setup::faithful(params.clone(), EngineKind::Kmc);
-        match self {
-            Control::FixedWaitingTime => setup.kmc_variant = KmcVariant::FixedWaitingTime,
-            Control::MobilityInverseSquare => setup.variant = Variant::MobilityInverseSquare,
-            Control::BetaScaled => setup.params.beta *= BETA_FACTOR,
-            Control::IgnoreVeto => setup.variant = Variant::IgnoreVeto,
-            Control::SizeBiasedPick => setup.kmc_variant = KmcVariant::SizeBiasedPick,
-        }
-        setup
     }
 }
 
@@ -349,7 +313,7 @@ impl Case {
 
     /// Largest event rate a(n) over sizes 1..=n0 (M8).
     pub fn max_rate(&self) -> f64 {
-        let physics = crate::rules::Physics::new(&self.params, Variant::Faithful);
+        let physics = Model::new(&self.params);
         (1..=self.params.n0)
             .map(|n| physics.rate(n))
             .fold(0.0, f64::max)
@@ -703,9 +667,9 @@ struct Sizes<'a> {
 }
 
 impl Observer for Sizes<'_> {
-    fn observe(&mut self, t: u64, sim: &Simulation) -> std::io::Result<()> {
+    fn observe(&mut self, t: u64, state: &State) -> std::io::Result<()> {
         if self.times.contains(&t) {
-            let c = &sim.state.clusters;
+            let c = &state.clusters;
             self.sizes
                 .push(c.alive().iter().map(|&id| c.size(id) as u32).collect());
         }
@@ -716,11 +680,16 @@ impl Observer for Sizes<'_> {
 /// Observables at the moments the accepted-action count (moves + rolls)
 /// reaches each threshold; the run stops at its next safe point after the
 /// last one (or at t_max). NaN rows for thresholds never reached.
-fn event_series(setup: &Setup, k: u64, thresholds: &[u64]) -> Result<Vec<[f64; 3]>, StateError> {
-    let mut sim = setup.simulation(k)?;
+fn event_series(
+    candidate: &Candidate,
+    params: &Params,
+    k: u64,
+    thresholds: &[u64],
+) -> Result<Vec<[f64; 3]>, StateError> {
+    let mut sim = candidate.simulation(params, k)?;
     let mut rows = Vec::with_capacity(thresholds.len());
     if !thresholds.is_empty() {
-        sim.advance_with(setup.params.t_max as f64, &mut |state, _| {
+        sim.advance_with(params.t_max as f64, &mut |state, _| {
             let accepted = state.counters.moves + state.counters.rolls;
             while rows.len() < thresholds.len() && accepted >= thresholds[rows.len()] {
                 rows.push([
@@ -744,39 +713,36 @@ fn event_series(setup: &Setup, k: u64, thresholds: &[u64]) -> Result<Vec<[f64; 3
 /// size distributions at the distribution times) and its event-count series.
 type ReplicaData = (Vec<Sample>, Vec<Vec<u32>>, Vec<[f64; 3]>);
 
-fn run_replica(
-    setup: &Setup,
+fn replica_data(
+    candidate: &Candidate,
+    params: &Params,
     k: u64,
     times: &[u64],
     dist_times: &[u64],
     thresholds: &[u64],
 ) -> Result<ReplicaData, StateError> {
-    let mut sim = setup.simulation(k)?;
+    let mut sim = candidate.simulation(params, k)?;
     let mut collect = Collect::default();
     let mut sizes = Sizes {
         times: dist_times,
         sizes: Vec::new(),
     };
-    driver::run(
-        &mut sim,
-        times,
-        true,
-        &mut [&mut collect, &mut sizes],
-        &RunOptions::default(),
-    )
-    .expect("in-memory observers do not fail and no invariant check is requested");
-    let events = event_series(setup, k, thresholds)?;
+    run_replica(&mut sim, times, &mut [&mut collect, &mut sizes], None)
+        .expect("in-memory observers do not fail");
+    let events = event_series(candidate, params, k, thresholds)?;
     Ok((collect.0, sizes.sizes, events))
 }
 
-/// Runs one ensemble of `case` with `setup` on replicas `replicas`, in
+/// Runs one ensemble of `case` (with `params`: the case's, with the sweep
+/// order of the reference) with `candidate` on replicas `replicas`, in
 /// parallel on `threads` threads (0 = rayon's default). Replica k is
-/// [`Setup::simulation`]`(k)`, run through [`driver::run`] as in
-/// [`crate::ensemble::run_replica`], so the data depend only on (setup, k),
-/// never on `threads`.
+/// [`Candidate::simulation`]`(k)`, run by [`run_replica`] as every
+/// ensemble is, so the data depend only on (candidate, params, k), never on
+/// `threads`.
 pub fn run_ensemble(
     label: &str,
-    setup: &Setup,
+    candidate: &Candidate,
+    params: &Params,
     case: &Case,
     replicas: std::ops::Range<u64>,
     threads: usize,
@@ -790,15 +756,8 @@ pub fn run_ensemble(
         .filter(|&d| d <= case.params.t_max)
         .collect();
     let thresholds = case.thresholds();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("a thread pool can be built");
-    let per_replica: Vec<Result<ReplicaData, StateError>> = pool.install(|| {
-        replicas
-            .into_par_iter()
-            .map(|k| run_replica(setup, k, &times, &dist_times, &thresholds))
-            .collect()
+    let per_replica: Vec<Result<ReplicaData, StateError>> = par_replicas(replicas, threads, |k| {
+        replica_data(candidate, params, k, &times, &dist_times, &thresholds)
     });
     let mut columns: IndexMap<String, Vec<Vec<f64>>> = IndexMap::new();
     let mut sizes = vec![Vec::new(); dist_times.len()];
@@ -901,7 +860,8 @@ pub fn run_suite(
         let candidate_range = r..2 * r;
         let kmc = run_ensemble(
             "kmc",
-            &Setup::faithful(case.params.clone(), EngineKind::Kmc),
+            &Candidate::Engine(EngineKind::Kmc),
+            &case.params,
             case,
             candidate_range.clone(),
             opts.threads,
@@ -914,7 +874,8 @@ pub fn run_suite(
             let label = format!("sweep-{}", order_name(order));
             let sweep = run_ensemble(
                 &label,
-                &Setup::faithful(p, EngineKind::Sweep),
+                &Candidate::Engine(EngineKind::Sweep),
+                &p,
                 case,
                 reference_range.clone(),
                 opts.threads,
@@ -934,7 +895,8 @@ pub fn run_suite(
             }
             let wrong = run_ensemble(
                 control.name(),
-                &control.setup(&case.params),
+                &Candidate::Control(*control),
+                &case.params,
                 case,
                 candidate_range.clone(),
                 opts.threads,
@@ -1015,9 +977,9 @@ mod tests {
     fn ensembles_do_not_depend_on_threads_and_events_come_in_order() {
         let case = tiny_case();
         for engine in [EngineKind::Kmc, EngineKind::Sweep] {
-            let setup = Setup::faithful(case.params.clone(), engine);
-            let one = run_ensemble("x", &setup, &case, 0..6, 1).unwrap();
-            let two = run_ensemble("x", &setup, &case, 0..6, 2).unwrap();
+            let c = Candidate::Engine(engine);
+            let one = run_ensemble("x", &c, &case.params, &case, 0..6, 1).unwrap();
+            let two = run_ensemble("x", &c, &case.params, &case, 0..6, 2).unwrap();
             assert_eq!(format!("{:?}", one.columns), format!("{:?}", two.columns));
             assert_eq!(one.sizes, two.sizes);
             assert_eq!(one.replicas(), 6);

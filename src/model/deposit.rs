@@ -6,8 +6,8 @@
 //! from the shrinking list of still-allowed sites, so it never loops, and it
 //! fails with [`DepositError::NoRoom`] when the allowed sites run out.
 
-use crate::lattice::{Lattice, NO_SITE};
-use crate::params::Deposition;
+use super::lattice::{Lattice, NO_SITE};
+use super::params::Deposition;
 use rand::{Rng, RngExt};
 
 /// Why a deposition could not be completed.
@@ -87,7 +87,7 @@ pub fn deposit<R: Rng + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Boundary;
+    use crate::model::params::Boundary;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 

@@ -13,7 +13,7 @@
 //! once, only when that local test cannot decide, so a search costs about the
 //! size of the smaller of the pieces it separates.
 
-use crate::lattice::{DIRS, Lattice, NO_SITE};
+use super::lattice::{DIRS, Lattice, NO_SITE};
 use indexmap::IndexSet;
 use std::collections::VecDeque;
 
@@ -269,7 +269,7 @@ impl Clusters {
     /// Checks that the parts are self-consistent (sites on the lattice and
     /// distinct, every cell in exactly one member list, `alive` listing the
     /// non-empty lists once each); whether clusters are Moore-connected
-    /// components is left to [`crate::state::State::check_invariants`].
+    /// components is left to [`super::state::State::check_invariants`].
     /// O(L^2 + n0).
     pub fn from_parts(lattice: &Lattice, parts: ClustersParts) -> Result<Clusters, PartsError> {
         let fail = |m: String| Err(PartsError(m));
@@ -534,7 +534,7 @@ pub fn brute_components(lattice: &Lattice, sites: &[u32]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Boundary;
+    use crate::model::params::Boundary;
     use proptest::prelude::*;
 
     #[test]

@@ -7,7 +7,7 @@
 //! arbitrary small displacement (used by the energy kernel), and
 //! [`Lattice::delta`] gives the minimal-image displacement between two sites.
 
-use crate::params::Boundary;
+use super::params::Boundary;
 
 /// Marker for "no site" in neighbour tables.
 pub const NO_SITE: u32 = u32::MAX;

@@ -6,12 +6,11 @@
 //! n0^2) worst case through the energy rebuild) and reports the first
 //! mismatch; property tests and `--check-invariants` use it.
 
-use crate::clusters::{Clusters, NONE};
-use crate::deposit::{DepositError, deposit};
-use crate::energy::EnergyField;
-use crate::lattice::{Lattice, NO_SITE};
-use crate::params::Params;
-use crate::rules::{Physics, Variant};
+use super::clusters::{Clusters, NONE};
+use super::deposit::{DepositError, deposit};
+use super::energy::EnergyField;
+use super::lattice::{Lattice, NO_SITE};
+use super::params::{ParamError, Params};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -53,8 +52,6 @@ pub struct State {
     pub energy: EnergyField,
     /// Action counts.
     pub counters: Counters,
-    /// Action probabilities (M6, M8) derived from `params`.
-    pub physics: Physics,
 }
 
 /// Error building the initial state.
@@ -62,7 +59,7 @@ pub struct State {
 pub enum StateError {
     /// Parameters out of range.
     #[error(transparent)]
-    Params(#[from] crate::params::ParamError),
+    Params(#[from] ParamError),
     /// Deposition impossible.
     #[error(transparent)]
     Deposit(#[from] DepositError),
@@ -90,19 +87,12 @@ impl State {
             energy.add(&lattice, s);
         }
         State {
-            physics: Physics::new(&params, Variant::Faithful),
             params,
             lattice,
             clusters,
             energy,
             counters: Counters::default(),
         }
-    }
-
-    /// Replaces the physics by a deliberately wrong variant (positive
-    /// controls of the validation suite).
-    pub fn set_variant(&mut self, variant: Variant) {
-        self.physics = Physics::new(&self.params, variant);
     }
 
     /// Size of the largest cluster.

@@ -12,91 +12,24 @@
 //! current attempt in its `random` order); a simulation stopped there
 //! continues exactly as if it had never stopped.
 
-use crate::engine::{AnyEngine, Engine, EngineKind, Reached, SimRng};
-use crate::params::Params;
-use crate::rules::Action;
-use crate::state::{InvariantError, State, StateError};
-use rand::SeedableRng;
+use crate::engine::{Engine, Simulation};
+use crate::model::state::{InvariantError, State};
+use std::collections::BTreeSet;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// A state, its random stream and the engine that advances it.
-#[derive(Clone, Debug)]
-pub struct Simulation {
-    /// The system.
-    pub state: State,
-    /// The one random stream of this trajectory.
-    pub rng: SimRng,
-    /// The engine.
-    pub engine: AnyEngine,
-}
-
-/// The random stream of replica `replica` of `seed`: Xoshiro256++ seeded
-/// from `seed`, advanced by `replica` calls of `jump()` (2^128 steps each),
-/// so replicas never overlap.
-pub fn replica_stream(seed: u64, replica: u64) -> SimRng {
-    let mut rng = SimRng::seed_from_u64(seed);
-    for _ in 0..replica {
-        rng.jump();
-    }
-    rng
-}
-
-impl Simulation {
-    /// Deposits a fresh system (replica 0 of `params.seed`) at t = 0.
-    pub fn new(params: &Params, kind: EngineKind) -> Result<Simulation, StateError> {
-        Simulation::replica(params, kind, 0)
-    }
-
-    /// Replica `k` of `params.seed`: the k-th jump of the seed's stream.
-    pub fn replica(params: &Params, kind: EngineKind, k: u64) -> Result<Simulation, StateError> {
-        let mut rng = replica_stream(params.seed, k);
-        let state = State::new(params, &mut rng)?;
-        let engine = AnyEngine::new(kind, &state, 0.0);
-        Ok(Simulation { state, rng, engine })
-    }
-
-    /// Current time in sweeps.
-    pub fn time(&self) -> f64 {
-        self.engine.time()
-    }
-
-    /// Hands the state over to a fresh engine of `kind` at the current time.
-    /// The event-driven engine's pending event is dropped: by the memoryless
-    /// clocks of M8 the continuation has the same law.
-    pub fn switch_engine(&mut self, kind: EngineKind) {
-        if kind != self.engine.kind() {
-            self.engine = AnyEngine::new(kind, &self.state, self.time());
-        }
-    }
-
-    /// Advances to `until` with a per-action callback.
-    pub fn advance_with(
-        &mut self,
-        until: f64,
-        on_action: &mut dyn FnMut(&State, &Action) -> ControlFlow<()>,
-    ) -> Reached {
-        self.engine
-            .advance(&mut self.state, &mut self.rng, until, on_action)
-    }
-
-    /// Advances to `until`.
-    pub fn advance(&mut self, until: f64) {
-        self.advance_with(until, &mut |_, _| ControlFlow::Continue(()));
-    }
-}
 
 /// Something that records the state at sample times.
 pub trait Observer {
     /// Called once per sample time, with the state after the last action at
     /// or before `t`.
-    fn observe(&mut self, t: u64, sim: &Simulation) -> std::io::Result<()>;
+    fn observe(&mut self, t: u64, state: &State) -> std::io::Result<()>;
 }
 
-/// An observer that fires only at its own subset of the run's stop times
-/// (for example the `--samples` schedule, when snapshots add other stops).
+/// The one time filter: an observer that fires only at its own subset of
+/// the run's stop times (for example the `--samples` schedule, when
+/// snapshots add other stops).
 pub struct AtTimes<O> {
-    times: std::collections::BTreeSet<u64>,
+    times: BTreeSet<u64>,
     inner: O,
 }
 
@@ -111,12 +44,24 @@ impl<O: Observer> AtTimes<O> {
 }
 
 impl<O: Observer> Observer for AtTimes<O> {
-    fn observe(&mut self, t: u64, sim: &Simulation) -> std::io::Result<()> {
+    fn observe(&mut self, t: u64, state: &State) -> std::io::Result<()> {
         if self.times.contains(&t) {
-            self.inner.observe(t, sim)
+            self.inner.observe(t, state)
         } else {
             Ok(())
         }
+    }
+}
+
+impl<O> AtTimes<O> {
+    /// The wrapped observer.
+    pub fn into_inner(self) -> O {
+        self.inner
+    }
+
+    /// The wrapped observer (read-only).
+    pub fn inner(&self) -> &O {
+        &self.inner
     }
 }
 
@@ -130,8 +75,7 @@ pub fn stop_times(samples: &[u64], extra: &[u64]) -> Vec<u64> {
 }
 
 /// How [`run`] behaves besides sampling.
-#[derive(Default)]
-pub struct RunOptions<'a> {
+pub struct RunOptions<'a, E = crate::engine::AnyEngine> {
     /// Recompute the whole state every K simulated actions.
     pub check_invariants: Option<u64>,
     /// Set (by a signal handler) to stop at the next safe point.
@@ -142,18 +86,37 @@ pub struct RunOptions<'a> {
     /// (time-based; 0 = only at samples).
     pub progress_ticks: u64,
     /// Periodic checkpoints (`--checkpoint-every`); `None` = none.
-    pub checkpoints: Option<Checkpoints<'a>>,
+    pub checkpoints: Option<Checkpoints<'a, E>>,
+}
+
+impl<E> Default for RunOptions<'_, E> {
+    fn default() -> Self {
+        RunOptions {
+            check_invariants: None,
+            stop: None,
+            progress: None,
+            progress_ticks: 0,
+            checkpoints: None,
+        }
+    }
 }
 
 /// Periodic checkpoints requested from [`run`]. The driver decides when;
 /// `save` decides how (see [`crate::io::checkpoint`]).
-#[derive(Clone, Copy)]
-pub struct Checkpoints<'a> {
+pub struct Checkpoints<'a, E> {
     /// Interval in sweeps (>= 1): a checkpoint at every multiple of it.
     pub every: u64,
     /// Saves the simulation as the checkpoint of sweep time `t`.
-    pub save: &'a dyn Fn(u64, &Simulation) -> std::io::Result<()>,
+    pub save: &'a dyn Fn(u64, &Simulation<E>) -> std::io::Result<()>,
 }
+
+impl<E> Clone for Checkpoints<'_, E> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<E> Copy for Checkpoints<'_, E> {}
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -192,12 +155,12 @@ pub enum RunError {
 /// every sample at or before t, which is what a resume relies on. A stop
 /// request is honoured at the engine's next safe point (see
 /// [`crate::engine::OnAction`]).
-pub fn run(
-    sim: &mut Simulation,
+pub fn run<E: Engine>(
+    sim: &mut Simulation<E>,
     times: &[u64],
     sample_now: bool,
     observers: &mut [&mut dyn Observer],
-    opts: &RunOptions<'_>,
+    opts: &RunOptions<'_, E>,
 ) -> Result<RunEnd, RunError> {
     let start = sim.time();
     let t_end = times.last().copied().unwrap_or(0) as f64;
@@ -211,7 +174,7 @@ pub fn run(
     let every = opts.checkpoints.map(|c| c.every.max(1) as f64);
     // The first checkpoint time strictly after `t`.
     let next_checkpoint = |t: f64| every.map_or(f64::INFINITY, |e| ((t / e).floor() + 1.0) * e);
-    let save = |t: f64, sim: &Simulation| -> Result<(), RunError> {
+    let save = |t: f64, sim: &Simulation<E>| -> Result<(), RunError> {
         if let Some(c) = opts.checkpoints {
             (c.save)(t as u64, sim)?;
         }
@@ -280,7 +243,7 @@ pub fn run(
             }
         }
         for obs in observers.iter_mut() {
-            obs.observe(t, sim)?;
+            obs.observe(t, &sim.state)?;
         }
         if tf > start && every.is_some_and(|e| tf % e == 0.0) {
             save(tf, sim)?;
@@ -292,18 +255,10 @@ pub fn run(
     Ok(RunEnd::Finished)
 }
 
-/// The full recomputation of `--check-invariants`: the state
-/// ([`State::check_invariants`]) and the engine's tables
-/// ([`AnyEngine::check_invariants`]).
-fn check_everything(sim: &Simulation, action: u64) -> Result<(), RunError> {
-    let error = match sim.state.check_invariants() {
-        Err(e) => e,
-        Ok(()) => match sim.engine.check_invariants(&sim.state) {
-            Ok(()) => return Ok(()),
-            Err(e) => InvariantError(format!("{} engine: {e}", sim.engine.kind())),
-        },
-    };
-    Err(RunError::Invariant {
+/// The full recomputation of `--check-invariants`: the state and the
+/// engine's tables ([`Simulation::check_invariants`]).
+fn check_everything<E: Engine>(sim: &Simulation<E>, action: u64) -> Result<(), RunError> {
+    sim.check_invariants().map_err(|error| RunError::Invariant {
         action,
         time: sim.time(),
         error,

@@ -14,8 +14,8 @@
 //! Cost: adding or removing one cell touches the kernel's sites: 48 for
 //! `rings`, 12 for `shells`.
 
-use crate::lattice::Lattice;
-use crate::params::{Boundary, Neighbourhood};
+use super::lattice::Lattice;
+use super::params::{Boundary, Neighbourhood};
 
 /// Neighbour class of a displacement, or `None` beyond the third class.
 pub fn class_of(neighbourhood: Neighbourhood, dx: i32, dy: i32) -> Option<usize> {

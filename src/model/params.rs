@@ -50,24 +50,14 @@ pub enum Order {
     Random,
 }
 
-/// Critical size n_c: clusters with n >= n_c never translate.
+/// Critical size n_c: clusters with n >= n_c never translate (the rule
+/// itself is [`super::rates::mobile`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CriticalSize {
     /// A finite n_c >= 1.
     Finite(u64),
     /// No critical size: every cluster may translate.
     Infinite,
-}
-
-impl CriticalSize {
-    /// Whether a cluster of `n` cells may translate.
-    #[inline]
-    pub fn allows(self, n: usize) -> bool {
-        match self {
-            CriticalSize::Finite(nc) => (n as u64) < nc,
-            CriticalSize::Infinite => true,
-        }
-    }
 }
 
 impl fmt::Display for CriticalSize {

@@ -1,0 +1,247 @@
+//! Independent replicas of one parameter set, run in parallel, and their
+//! statistics (`ensemble.csv`, the ensemble's `sizes.csv`, `ensemble.json`).
+//!
+//! Replica k uses the k-th `jump()` of the seed's stream
+//! ([`crate::engine::replica_stream`]), so its trajectory depends only on
+//! (parameters, engine, k): results are identical for any number of threads.
+//! [`run_replica`] is the one replica runner (the `ensemble` command and the
+//! validation suite both use it); [`par_replicas`] runs many in parallel and
+//! returns them in replica order.
+
+use crate::engine::{Engine, Simulation};
+use crate::io::records::Histogram;
+use crate::observe::series::Sample;
+use crate::run::driver::{self, Observer, RunOptions};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io;
+use std::path::Path;
+
+/// Runs `replica(k)` for every k in `replicas` on `threads` threads (0 =
+/// rayon's default) and returns the results in replica order, whatever the
+/// number of threads.
+pub fn par_replicas<T: Send>(
+    replicas: std::ops::Range<u64>,
+    threads: usize,
+    replica: impl Fn(u64) -> T + Sync + Send,
+) -> Vec<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool can be built");
+    pool.install(|| replicas.into_par_iter().map(&replica).collect())
+}
+
+/// Runs one replica from t = 0 through the sample times `times` (the first
+/// sample at t = 0 included) with `observers`. `progress`, when given, is
+/// called with the sweeps advanced since its previous call (about 50 calls),
+/// so one bar can follow a whole ensemble. No checkpoints, no stop request.
+pub fn run_replica<E: Engine>(
+    sim: &mut Simulation<E>,
+    times: &[u64],
+    observers: &mut [&mut dyn Observer],
+    progress: Option<&dyn Fn(f64)>,
+) -> io::Result<()> {
+    let last = std::cell::Cell::new(sim.time());
+    let report = |t: f64| {
+        if let Some(p) = progress {
+            p(t - last.get());
+            last.set(t);
+        }
+    };
+    let opts = RunOptions {
+        progress: Some(&report),
+        progress_ticks: if progress.is_some() { 50 } else { 0 },
+        ..RunOptions::default()
+    };
+    match driver::run(sim, times, true, observers, &opts) {
+        Ok(_) => Ok(()),
+        Err(driver::RunError::Io(e)) => Err(e),
+        Err(e) => Err(io::Error::other(e.to_string())),
+    }
+}
+
+/// Collects samples in memory.
+#[derive(Default)]
+pub struct Collect(pub Vec<Sample>);
+
+impl Observer for Collect {
+    fn observe(&mut self, t: u64, state: &crate::model::state::State) -> io::Result<()> {
+        self.0.push(Sample::of(state, t));
+        Ok(())
+    }
+}
+
+/// Mean, standard error and count of one column over replicas.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Moments {
+    /// Mean of the finite values (NaN when there are none).
+    pub mean: f64,
+    /// Standard error of the mean, `s / sqrt(n)` with the n - 1 sample
+    /// standard deviation (NaN for n < 2).
+    pub se: f64,
+    /// Number of finite values.
+    pub n: usize,
+}
+
+impl Moments {
+    /// Moments of the finite values of `values`, summed in order (so the
+    /// result depends only on the order of the replicas).
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Moments {
+        let finite: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
+        let n = finite.len();
+        if n == 0 {
+            return Moments {
+                mean: f64::NAN,
+                se: f64::NAN,
+                n,
+            };
+        }
+        let mean = finite.iter().sum::<f64>() / n as f64;
+        let se = if n >= 2 {
+            let ss: f64 = finite.iter().map(|v| (v - mean) * (v - mean)).sum();
+            (ss / (n - 1) as f64 / n as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        Moments { mean, se, n }
+    }
+}
+
+/// The columns of [`Sample`] as `(name, value)` pairs, in file order, read
+/// through serde (so they follow the struct without a second list). `t` is
+/// included.
+pub fn sample_columns(sample: &Sample) -> Vec<(String, f64)> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.serialize(sample).expect("a Sample serialises to CSV");
+    let bytes = w.into_inner().expect("writing to memory does not fail");
+    let mut r = csv::Reader::from_reader(bytes.as_slice());
+    let headers = r.headers().expect("header row").clone();
+    let record = r
+        .records()
+        .next()
+        .expect("one data row")
+        .expect("valid row");
+    headers
+        .iter()
+        .zip(record.iter())
+        .map(|(h, v)| (h.to_string(), v.parse::<f64>().unwrap_or(f64::NAN)))
+        .collect()
+}
+
+/// The statistics of `ensemble.csv`: for every sample time (row) and every
+/// column of [`Sample`] but `t`, the [`Moments`] over replicas.
+///
+/// # Panics
+/// If the replicas do not share the same sample times (they do when run
+/// through one schedule).
+pub fn ensemble_moments(replicas: &[Vec<Sample>]) -> Vec<(u64, Vec<(String, Moments)>)> {
+    let Some(first) = replicas.first() else {
+        return Vec::new();
+    };
+    for r in replicas {
+        assert!(
+            r.len() == first.len() && r.iter().zip(first).all(|(a, b)| a.t == b.t),
+            "replicas with different sample times"
+        );
+    }
+    (0..first.len())
+        .map(|row| {
+            let columns: Vec<Vec<(String, f64)>> =
+                replicas.iter().map(|r| sample_columns(&r[row])).collect();
+            let stats = columns[0]
+                .iter()
+                .enumerate()
+                .filter(|(_, (name, _))| name != "t")
+                .map(|(j, (name, _))| (name.clone(), Moments::of(columns.iter().map(|c| c[j].1))))
+                .collect();
+            (first[row].t, stats)
+        })
+        .collect()
+}
+
+/// Writes an ensemble's `sizes.csv`: at every sample time and every size
+/// present in some replica, the mean and standard error over all replicas of
+/// the number of clusters of that size (0 where absent).
+///
+/// # Panics
+/// If the replicas do not share the same sample times.
+pub fn write_ensemble_sizes_csv(path: &Path, replicas: &[&[(u64, Histogram)]]) -> io::Result<()> {
+    let mut out = String::from("t,size,count_mean,count_se\n");
+    if let Some(first) = replicas.first() {
+        for (row, (t, _)) in first.iter().enumerate() {
+            let mut counts: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+            for (k, r) in replicas.iter().enumerate() {
+                assert_eq!(r[row].0, *t, "replicas with different sample times");
+                for &(size, count) in &r[row].1 {
+                    counts
+                        .entry(size)
+                        .or_insert_with(|| vec![0.0; replicas.len()])[k] = count as f64;
+                }
+            }
+            for (size, c) in counts {
+                let m = Moments::of(c);
+                writeln!(out, "{t},{size},{},{}", m.mean, m.se).expect("writing to a String");
+            }
+        }
+    }
+    std::fs::write(path, out)
+}
+
+/// Writes `ensemble.csv` (format in the module docs) from the per-replica
+/// samples, in replica order.
+pub fn write_ensemble_csv(path: &Path, replicas: &[Vec<Sample>]) -> io::Result<()> {
+    let rows = ensemble_moments(replicas);
+    let mut out = String::new();
+    if let Some((_, first)) = rows.first() {
+        out.push('t');
+        for (name, _) in first {
+            write!(out, ",{name}_mean,{name}_se").expect("writing to a String");
+            if Sample::MAY_BE_UNDEFINED.contains(&name.as_str()) {
+                write!(out, ",{name}_n").expect("writing to a String");
+            }
+        }
+        out.push_str(",replicas\n");
+    }
+    for (t, stats) in &rows {
+        write!(out, "{t}").expect("writing to a String");
+        for (name, m) in stats {
+            write!(out, ",{},{}", m.mean, m.se).expect("writing to a String");
+            if Sample::MAY_BE_UNDEFINED.contains(&name.as_str()) {
+                write!(out, ",{}", m.n).expect("writing to a String");
+            }
+        }
+        writeln!(out, ",{}", replicas.len()).expect("writing to a String");
+    }
+    std::fs::write(path, out)
+}
+
+/// Contents of an ensemble's `ensemble.json`: what was run. It holds no
+/// wall-clock time or thread count (the command prints those), so that the
+/// whole folder is byte-identical for any number of threads.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct EnsembleInfo {
+    /// Crate version.
+    pub version: String,
+    /// Git commit, when known.
+    pub git_commit: Option<String>,
+    /// Engine of every replica.
+    pub engine: crate::engine::EngineKind,
+    /// Every resolved parameter.
+    pub params: crate::model::params::Params,
+    /// RNG seed; replica k uses its stream after k `jump()`s.
+    pub seed: u64,
+    /// Number of replicas.
+    pub replicas: u64,
+    /// The `--samples` specification.
+    pub samples: String,
+    /// `finished`.
+    pub status: String,
+}
+
+/// Writes `ensemble.json` atomically.
+pub fn write_ensemble_info(dir: &Path, info: &EnsembleInfo) -> io::Result<()> {
+    let json = serde_json::to_vec_pretty(info).map_err(io::Error::other)?;
+    crate::io::files::write_atomic(&dir.join("ensemble.json"), &json)
+}
