@@ -3,7 +3,9 @@
 //!
 //! Each case folder holds the command-line arguments (`args`, one line,
 //! split on whitespace) and the expected file. The files were written by the
-//! release build of commit 2122cf3 and pin the trajectories of both engines
+//! release build of commit 2122cf3, less its last column `disconnected`
+//! (a count that only the validation suite's controls could make non-zero,
+//! removed from users' output), and pin the trajectories of both engines
 //! (the default run, both boundaries, both neighbourhoods, every sweep order,
 //! infinite n_c, repulsive weights). A refactoring must keep every one of
 //! them; a change that alters a trajectory on purpose regenerates the file

@@ -115,7 +115,6 @@ fn run_writes_observables_sizes_tables_and_snapshots() {
         "d_mr",
         "area_perimeter_all",
         "bonds_normalized_all",
-        "disconnected",
     ] {
         assert!(
             headers.iter().any(|h| h == column),
@@ -128,7 +127,8 @@ fn run_writes_observables_sizes_tables_and_snapshots() {
     assert_eq!(times[0], 0);
     assert_eq!(*times.last().unwrap(), 300);
     assert!(!times.contains(&150), "snapshot stops must not add samples");
-    assert!(rows.iter().all(|r| r[col("disconnected")] == "0"));
+    // No column of the validation suite's controls in a user's run.
+    assert!(!headers.iter().any(|h| h == "disconnected"));
 
     // sizes.csv: the histogram at every sample time accounts for all cells
     // and all clusters.

@@ -11,8 +11,9 @@
 //! - `clusters-<t>.csv` (t in sweeps): one row per cluster at time t, in
 //!   increasing id order: `id,size,aggregate,mobile,perimeter,radius_gyration,
 //!   area_perimeter,area_gyration,bonds,bonds_normalized,d_mr,centroid_x,
-//!   centroid_y,spanning,disconnected` (centroid unwrapped and wrapped back
-//!   into `[0, L)`; NaN for spanning or disconnected clusters).
+//!   centroid_y,spanning` (centroid unwrapped and wrapped back into
+//!   `[0, L)`; NaN for spanning clusters, and for the sets that are not
+//!   Moore-connected, which only the validation suite's controls produce).
 //! - `snapshot-<t>.png`: the lattice at time t ([`crate::io::snapshot`]),
 //!   with a title strip `t = <t> sweeps`.
 //! - `ensemble.csv`: `t`, then for every column c of `timeseries.csv` but `t`,
@@ -62,7 +63,7 @@ pub fn write_sizes_csv(path: &Path, sizes: &[(u64, Histogram)]) -> io::Result<()
 }
 
 /// Header of a `clusters-<t>.csv` table.
-pub const CLUSTER_TABLE_HEADER: &str = "id,size,aggregate,mobile,perimeter,radius_gyration,area_perimeter,area_gyration,bonds,bonds_normalized,d_mr,centroid_x,centroid_y,spanning,disconnected";
+pub const CLUSTER_TABLE_HEADER: &str = "id,size,aggregate,mobile,perimeter,radius_gyration,area_perimeter,area_gyration,bonds,bonds_normalized,d_mr,centroid_x,centroid_y,spanning";
 
 /// Writes the per-cluster table of a census (format in the module docs).
 pub fn write_cluster_table(path: &Path, clusters: &[Measured]) -> io::Result<()> {
@@ -71,7 +72,7 @@ pub fn write_cluster_table(path: &Path, clusters: &[Measured]) -> io::Result<()>
         let s = &m.shape;
         writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             m.id,
             s.n,
             flag(m.aggregate),
@@ -85,8 +86,7 @@ pub fn write_cluster_table(path: &Path, clusters: &[Measured]) -> io::Result<()>
             s.d_mr,
             s.centroid.0,
             s.centroid.1,
-            flag(s.spanning),
-            flag(s.disconnected),
+            flag(s.spanning || s.disconnected),
         )
         .expect("writing to a String");
     }

@@ -18,13 +18,13 @@
 //!   number of clusters usable for it, `fractal_dimension_clusters` (the fit
 //!   needs 3).
 //! - `spanning`: aggregates left out of the geometric means because they wrap
-//!   around the torus (M1) or, under a positive-control variant only, are
-//!   not Moore-connected.
+//!   around the torus (M1). (A set of cells that is not Moore-connected,
+//!   which only the validation suite's controls produce, is left out too and
+//!   counted here.)
 //! - `size, perimeter, radius_gyration, d_mr`: means over aggregates of n, P,
 //!   Rg and D_mr.
 //! - `*_all`: the same means over all clusters; `spanning_all` counts all
-//!   flagged clusters and `disconnected` those of them that are not
-//!   connected.
+//!   flagged clusters.
 //!
 //! Geometric means (everything but `size`) run over the aggregates that are
 //! neither spanning nor disconnected, and skip undefined per-cluster values
@@ -100,9 +100,6 @@ pub struct Sample {
     pub radius_gyration_all: f64,
     /// Mean D_mr over the clusters where it is defined.
     pub d_mr_all: f64,
-    /// Clusters whose cells are not one Moore-connected set (0 for the
-    /// model; positive-control variants only).
-    pub disconnected: usize,
 }
 
 /// A running mean of finite values (NaN when there are none).
@@ -251,7 +248,6 @@ impl Sample {
 struct Accumulator {
     aggregates: Means,
     all: Means,
-    disconnected: usize,
     /// `(n, Rg)` of the clusters usable for D_ens.
     points: Vec<(usize, f64)>,
     n_min: usize,
@@ -270,7 +266,6 @@ impl Accumulator {
         if m.aggregate {
             self.aggregates.add(&m.shape);
         }
-        self.disconnected += usize::from(m.shape.disconnected);
         if m.shape.n >= self.n_min && m.shape.rg.is_finite() && m.shape.rg > 0.0 {
             self.points.push((m.shape.n, m.shape.rg));
         }
@@ -278,7 +273,6 @@ impl Accumulator {
 
     fn sample(&self, state: &State, t: u64) -> Sample {
         let (a, b, points) = (&self.aggregates, &self.all, &self.points);
-        let disconnected = self.disconnected;
         let usable = points.len();
         let dim = fractal_dimension_ensemble(points, self.n_min);
         Sample {
@@ -310,7 +304,6 @@ impl Accumulator {
             perimeter_all: b.perimeter(),
             radius_gyration_all: b.radius_gyration(),
             d_mr_all: b.d_mr.get(),
-            disconnected,
         }
     }
 }
@@ -385,7 +378,7 @@ mod tests {
         cells.extend([(15, 15), (3, 16), (4, 16)]);
         let s = Sample::of(&state(20, &cells), 7);
         assert_eq!((s.t, s.clusters, s.largest, s.aggregates), (7, 4, 20, 2));
-        assert_eq!((s.spanning, s.spanning_all, s.disconnected), (1, 1, 0));
+        assert_eq!((s.spanning, s.spanning_all), (1, 1));
         assert_eq!(s.size, 15.0);
         assert_eq!(s.perimeter, 22.0);
         assert_eq!(s.bonds, 9.0);
