@@ -11,5 +11,7 @@
 pub mod checkpoint;
 pub mod files;
 pub mod plot;
+pub mod png;
 pub mod records;
 pub mod snapshot;
+pub mod style;

@@ -32,53 +32,17 @@
 use std::collections::HashMap;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use thiserror::Error;
 
-use super::snapshot::encode_rgb_png;
+use super::png::encode_rgb_png;
+use super::style::{FONT, ensure_font, format_tick, series_colour};
 
 /// Width and height, in pixels, of every figure (PNG pixels, SVG user units).
 pub const FIGURE_SIZE: (u32, u32) = (1000, 700);
-
-/// Font family name under which the embedded font is registered.
-const FONT: &str = "sans-serif";
-
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-static FONT_ONCE: Once = Once::new();
-
-/// Registers the embedded DejaVu Sans as plotters' `sans-serif` family (all
-/// styles fall back to it). Idempotent and thread-safe; plotters panics when
-/// it draws text without a registered font.
-pub(crate) fn ensure_font() {
-    FONT_ONCE.call_once(|| {
-        let ok = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok();
-        assert!(
-            ok,
-            "the embedded DejaVuSans.ttf is not a valid TrueType font"
-        );
-    });
-}
-
-/// Colours given to the overlaid folders, in order (the "tab10" palette).
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(23, 190, 207),
-];
-
-/// The colour of the `index`-th overlaid folder (cycling after eight).
-pub fn series_colour(index: usize) -> RGBColor {
-    PALETTE[index % PALETTE.len()]
-}
 
 /// Why a figure could not be made.
 #[derive(Debug, Error)]
@@ -553,19 +517,6 @@ fn band_segments(
         .collect()
 }
 
-/// Tick label text: plain decimals, exponents for very large or small values.
-fn format_tick(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 {
-        "0".to_owned()
-    } else if !(1e-3..1e5).contains(&a) {
-        format!("{v:.0e}")
-    } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_owned()
-    }
-}
-
 /// What one panel draws for one folder and one curve.
 struct Prepared {
     lines: Vec<Vec<(f64, f64)>>,
@@ -867,7 +818,7 @@ fn write_figure(figure: &Figure, runs: &[Run], out: &Path) -> Result<[PathBuf; 2
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::snapshot::decode_rgb_png;
+    use crate::io::png::decode_rgb_png;
     use std::fmt::Write as _;
     use std::sync::atomic::{AtomicUsize, Ordering};
 

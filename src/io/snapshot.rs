@@ -20,15 +20,14 @@
 //! [`write_snapshot_png_titled`] uses plotters (with the embedded font).
 //! Cost: time and memory O((l * scale)^2).
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use thiserror::Error;
 
-use super::plot::ensure_font;
+use super::png::encode_rgb_png;
+use super::style::ensure_font;
 
 /// Pixels per lattice site by default: a 200 x 200 lattice gives 800 x 800.
 pub const DEFAULT_SCALE: u32 = 4;
@@ -304,38 +303,10 @@ pub fn write_snapshot_png_titled(
     })
 }
 
-/// Writes 8-bit RGB pixels (`w * h * 3` bytes, rows top to bottom) as a PNG.
-pub(crate) fn encode_rgb_png(
-    path: &Path,
-    w: u32,
-    h: u32,
-    rgb: &[u8],
-) -> Result<(), png::EncodingError> {
-    let file = File::create(path)?;
-    let mut encoder = png::Encoder::new(BufWriter::new(file), w, h);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header()?;
-    writer.write_image_data(rgb)?;
-    writer.finish()
-}
-
-/// Decodes an 8-bit RGB PNG written by this module (for tests).
-#[cfg(test)]
-pub(crate) fn decode_rgb_png(path: &Path) -> (u32, u32, Vec<u8>) {
-    let file = std::io::BufReader::new(File::open(path).expect("open PNG"));
-    let mut reader = png::Decoder::new(file).read_info().expect("PNG header");
-    let mut buf = vec![0; reader.output_buffer_size().expect("buffer size")];
-    let info = reader.next_frame(&mut buf).expect("PNG data");
-    assert_eq!(info.color_type, png::ColorType::Rgb);
-    assert_eq!(info.bit_depth, png::BitDepth::Eight);
-    buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::png::decode_rgb_png;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     fn temp_png(name: &str) -> PathBuf {

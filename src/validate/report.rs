@@ -22,7 +22,7 @@
 
 use super::compare::{Band, Comparison, TEST_KINDS, Test, TestKind};
 use super::{BOUND_FROM, BOUNDS, CUMULATIVE, EQUAL_FROM, SuiteResult, order_name};
-use crate::io::plot::series_colour;
+use crate::io::style::{FONT, ensure_font, format_tick as tick, series_colour};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde_json::json;
@@ -31,7 +31,6 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 /// Font family registered by [`crate::io::plot`].
-const FONT: &str = "sans-serif";
 
 /// Failure writing a report; names the file.
 #[derive(Debug, thiserror::Error)]
@@ -650,20 +649,6 @@ pub fn markdown(result: &SuiteResult, info: &RunInfo, figures: &[(String, Vec<St
     out
 }
 
-/// Tick label: plain decimals without trailing zeros, exponents for very
-/// large or small values.
-fn tick(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 {
-        "0".into()
-    } else if !(1e-3..1e6).contains(&a) {
-        format!("{v:.1e}")
-    } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    }
-}
-
 /// (x, mean, standard error) of one curve.
 type Point = (f64, f64, f64);
 
@@ -835,7 +820,7 @@ fn comparison_figures(
     c: &Comparison,
     events: bool,
 ) -> Result<Vec<String>, ReportError> {
-    crate::io::plot::ensure_font();
+    ensure_font();
     let labels = (c.reference.as_str(), c.candidate.as_str());
     let stem = slug(&c.name);
     let mut files = Vec::new();
