@@ -19,7 +19,7 @@
 //! - `ensemble.csv`: `t`, then for every column c of `timeseries.csv` but `t`,
 //!   `c_mean,c_se` (mean and standard error over replicas of the per-replica
 //!   values, undefined values skipped) and, for the columns that can be
-//!   undefined ([`Sample::MAY_BE_UNDEFINED`]), `c_n` (replicas with a value);
+//!   undefined ([`crate::observe::series::Column::may_be_undefined`]), `c_n` (replicas with a value);
 //!   last `replicas`.
 //! - ensemble `sizes.csv`: `t,size,count_mean,count_se` over all replicas (a
 //!   size absent from a replica counts 0 there).

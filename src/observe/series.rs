@@ -40,66 +40,139 @@ use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
-/// The columns of `timeseries.csv` (INTERFACE.md, and the additions of the
-/// module docs). A flat record: every field is one numeric column.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Sample {
-    /// Time in sweeps.
-    pub t: u64,
+/// Declares [`Sample`] (one row of `timeseries.csv`) and [`Column`] (its
+/// columns but `t`) from one list, so that a column's name, type, order and
+/// whether it may be undefined are written once.
+macro_rules! columns {
+    ($( $(#[doc = $doc:literal])* $variant:ident $field:ident: $ty:ty $(, $nan:ident)?; )*) => {
+        /// The columns of `timeseries.csv` (INTERFACE.md, and the additions of
+        /// the module docs). A flat record: every field is one numeric column.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        pub struct Sample {
+            /// Time in sweeps.
+            pub t: u64,
+            $( $(#[doc = $doc])* pub $field: $ty, )*
+        }
+
+        /// A column of `timeseries.csv` other than `t`, in file order.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Column {
+            $( $(#[doc = $doc])* $variant, )*
+        }
+
+        impl Column {
+            /// Every column, in file order.
+            pub const ALL: &'static [Column] = &[$(Column::$variant),*];
+
+            /// The name in the file header (the field name of [`Sample`]).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Column::$variant => stringify!($field),)*
+                }
+            }
+
+            /// Whether the column is NaN when its set of clusters is empty or
+            /// its fit cannot be made (`ensemble.csv` gives each such column
+            /// a count `<column>_n`).
+            pub fn may_be_undefined(self) -> bool {
+                match self {
+                    $(Column::$variant => columns!(@nan $($nan)?),)*
+                }
+            }
+        }
+
+        impl Sample {
+            /// The value of one column, as a number (counts converted).
+            pub fn value(&self, column: Column) -> f64 {
+                match column {
+                    $(Column::$variant => self.$field as f64,)*
+                }
+            }
+        }
+    };
+    (@nan nan) => { true };
+    (@nan) => { false };
+}
+
+columns! {
     /// Number of clusters N(t).
-    pub clusters: usize,
+    Clusters clusters: usize;
     /// Size of the largest cluster.
-    pub largest: usize,
+    Largest largest: usize;
     /// Total pair energy.
-    pub energy: f64,
+    Energy energy: f64;
     /// Accepted translations, cumulative.
-    pub moves: u64,
+    Moves moves: u64;
     /// Accepted rolls, cumulative.
-    pub rolls: u64,
+    Rolls rolls: u64;
     /// Number of aggregates.
-    pub aggregates: usize,
+    Aggregates aggregates: usize;
     /// Mean A_P = P^2 / (4 pi) over aggregates.
-    pub area_perimeter: f64,
+    AreaPerimeter area_perimeter: f64, nan;
     /// Mean A_g = 2 pi Rg^2 over aggregates.
-    pub area_gyration: f64,
+    AreaGyration area_gyration: f64, nan;
     /// Mean C_r (Moore contacts) over aggregates.
-    pub bonds: f64,
+    Bonds bonds: f64, nan;
     /// Mean C_nr = C_r / (n - 1) over aggregates.
-    pub bonds_normalized: f64,
+    BondsNormalized bonds_normalized: f64, nan;
     /// D_ens from ln Rg against ln n over the clusters with n >= n_min.
-    pub fractal_dimension: f64,
+    FractalDimension fractal_dimension: f64, nan;
     /// Aggregates left out of geometric means (spanning or disconnected).
-    pub spanning: usize,
+    Spanning spanning: usize;
     /// Standard error of `fractal_dimension`.
-    pub fractal_dimension_se: f64,
+    FractalDimensionSe fractal_dimension_se: f64, nan;
     /// Clusters usable for `fractal_dimension` (n >= n_min, finite Rg > 0).
-    pub fractal_dimension_clusters: usize,
+    FractalDimensionClusters fractal_dimension_clusters: usize;
     /// Mean aggregate size (cells), spanning aggregates included.
-    pub size: f64,
+    Size size: f64, nan;
     /// Mean perimeter P over aggregates.
-    pub perimeter: f64,
+    Perimeter perimeter: f64, nan;
     /// Mean radius of gyration Rg over aggregates.
-    pub radius_gyration: f64,
+    RadiusGyration radius_gyration: f64, nan;
     /// Mean mass-radius dimension D_mr over aggregates.
-    pub d_mr: f64,
+    DMr d_mr: f64, nan;
     /// Mean A_P over all clusters.
-    pub area_perimeter_all: f64,
+    AreaPerimeterAll area_perimeter_all: f64, nan;
     /// Mean A_g over all clusters.
-    pub area_gyration_all: f64,
+    AreaGyrationAll area_gyration_all: f64, nan;
     /// Mean C_r over all clusters.
-    pub bonds_all: f64,
+    BondsAll bonds_all: f64, nan;
     /// Mean C_nr over all clusters with n >= 2.
-    pub bonds_normalized_all: f64,
+    BondsNormalizedAll bonds_normalized_all: f64, nan;
     /// Clusters left out of geometric means (spanning or disconnected).
-    pub spanning_all: usize,
+    SpanningAll spanning_all: usize;
     /// Mean cluster size, n0 / N.
-    pub size_all: f64,
+    SizeAll size_all: f64;
     /// Mean perimeter over all clusters.
-    pub perimeter_all: f64,
+    PerimeterAll perimeter_all: f64, nan;
     /// Mean Rg over all clusters.
-    pub radius_gyration_all: f64,
+    RadiusGyrationAll radius_gyration_all: f64, nan;
     /// Mean D_mr over the clusters where it is defined.
-    pub d_mr_all: f64,
+    DMrAll d_mr_all: f64, nan;
+}
+
+impl std::fmt::Display for Column {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Column {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Column, String> {
+        Column::ALL
+            .iter()
+            .copied()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| format!("{s:?} is not a column of timeseries.csv"))
+    }
+}
+
+impl Sample {
+    /// Every column but `t` with its value, in file order.
+    pub fn values(&self) -> impl Iterator<Item = (Column, f64)> + '_ {
+        Column::ALL.iter().map(|&c| (c, self.value(c)))
+    }
 }
 
 /// A running mean of finite values (NaN when there are none).
@@ -202,28 +275,6 @@ impl Means {
 }
 
 impl Sample {
-    /// The columns that are NaN when their set of clusters is empty or their
-    /// fit cannot be made (`ensemble.csv` gives each a count `<column>_n`).
-    pub const MAY_BE_UNDEFINED: [&'static str; 17] = [
-        "area_perimeter",
-        "area_gyration",
-        "bonds",
-        "bonds_normalized",
-        "fractal_dimension",
-        "fractal_dimension_se",
-        "size",
-        "perimeter",
-        "radius_gyration",
-        "d_mr",
-        "area_perimeter_all",
-        "area_gyration_all",
-        "bonds_all",
-        "bonds_normalized_all",
-        "perimeter_all",
-        "radius_gyration_all",
-        "d_mr_all",
-    ];
-
     /// The observables of `state` at sample time `t`. O(n0 log n0); see
     /// [`super::census`].
     pub fn of(state: &State, t: u64) -> Sample {
@@ -398,26 +449,25 @@ mod tests {
         assert!(s.fractal_dimension.is_nan() && s.fractal_dimension_se.is_nan());
     }
 
-    /// Every column that can be NaN is listed in `MAY_BE_UNDEFINED`, and
-    /// every listed name is a column.
+    /// The columns are the CSV header, in order, and every column that can
+    /// be NaN is flagged `may_be_undefined`.
     #[test]
     fn undefined_columns_are_listed() {
         let empty = Sample::of(&state(20, &[(1, 1)]), 0);
-        let names: Vec<String> = crate::run::ensemble::sample_columns(&empty)
-            .into_iter()
-            .map(|(n, _)| n)
-            .collect();
-        for name in Sample::MAY_BE_UNDEFINED {
-            assert!(names.iter().any(|n| n == name), "{name}");
-        }
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(&empty).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let names: Vec<&str> = Column::ALL.iter().map(|c| c.name()).collect();
+        assert_eq!(header[0], "t");
+        assert_eq!(header[1..], names[..]);
+        assert_eq!("rolls".parse::<Column>(), Ok(Column::Rolls));
+        assert!("t".parse::<Column>().is_err());
         // A ring around the torus alone: every geometric mean is empty.
         let ring: Vec<(i32, i32)> = (0..20).map(|x| (x, 3)).collect();
         for s in [empty, Sample::of(&state(20, &ring), 0)] {
-            for (name, v) in crate::run::ensemble::sample_columns(&s) {
-                assert!(
-                    v.is_finite() || Sample::MAY_BE_UNDEFINED.contains(&name.as_str()),
-                    "{name}"
-                );
+            for (column, v) in s.values() {
+                assert!(v.is_finite() || column.may_be_undefined(), "{column}");
             }
         }
     }

@@ -10,7 +10,7 @@
 
 use crate::engine::{Engine, Simulation};
 use crate::io::records::Histogram;
-use crate::observe::series::Sample;
+use crate::observe::series::{Column, Sample};
 use crate::run::driver::{self, Observer, RunOptions};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -109,34 +109,13 @@ impl Moments {
     }
 }
 
-/// The columns of [`Sample`] as `(name, value)` pairs, in file order, read
-/// through serde (so they follow the struct without a second list). `t` is
-/// included.
-pub fn sample_columns(sample: &Sample) -> Vec<(String, f64)> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.serialize(sample).expect("a Sample serialises to CSV");
-    let bytes = w.into_inner().expect("writing to memory does not fail");
-    let mut r = csv::Reader::from_reader(bytes.as_slice());
-    let headers = r.headers().expect("header row").clone();
-    let record = r
-        .records()
-        .next()
-        .expect("one data row")
-        .expect("valid row");
-    headers
-        .iter()
-        .zip(record.iter())
-        .map(|(h, v)| (h.to_string(), v.parse::<f64>().unwrap_or(f64::NAN)))
-        .collect()
-}
-
 /// The statistics of `ensemble.csv`: for every sample time (row) and every
 /// column of [`Sample`] but `t`, the [`Moments`] over replicas.
 ///
 /// # Panics
 /// If the replicas do not share the same sample times (they do when run
 /// through one schedule).
-pub fn ensemble_moments(replicas: &[Vec<Sample>]) -> Vec<(u64, Vec<(String, Moments)>)> {
+pub fn ensemble_moments(replicas: &[Vec<Sample>]) -> Vec<(u64, Vec<(Column, Moments)>)> {
     let Some(first) = replicas.first() else {
         return Vec::new();
     };
@@ -148,13 +127,9 @@ pub fn ensemble_moments(replicas: &[Vec<Sample>]) -> Vec<(u64, Vec<(String, Mome
     }
     (0..first.len())
         .map(|row| {
-            let columns: Vec<Vec<(String, f64)>> =
-                replicas.iter().map(|r| sample_columns(&r[row])).collect();
-            let stats = columns[0]
+            let stats = Column::ALL
                 .iter()
-                .enumerate()
-                .filter(|(_, (name, _))| name != "t")
-                .map(|(j, (name, _))| (name.clone(), Moments::of(columns.iter().map(|c| c[j].1))))
+                .map(|&c| (c, Moments::of(replicas.iter().map(|r| r[row].value(c)))))
                 .collect();
             (first[row].t, stats)
         })
@@ -198,7 +173,7 @@ pub fn write_ensemble_csv(path: &Path, replicas: &[Vec<Sample>]) -> io::Result<(
         out.push('t');
         for (name, _) in first {
             write!(out, ",{name}_mean,{name}_se").expect("writing to a String");
-            if Sample::MAY_BE_UNDEFINED.contains(&name.as_str()) {
+            if name.may_be_undefined() {
                 write!(out, ",{name}_n").expect("writing to a String");
             }
         }
@@ -208,7 +183,7 @@ pub fn write_ensemble_csv(path: &Path, replicas: &[Vec<Sample>]) -> io::Result<(
         write!(out, "{t}").expect("writing to a String");
         for (name, m) in stats {
             write!(out, ",{},{}", m.mean, m.se).expect("writing to a String");
-            if Sample::MAY_BE_UNDEFINED.contains(&name.as_str()) {
+            if name.may_be_undefined() {
                 write!(out, ",{}", m.n).expect("writing to a String");
             }
         }
