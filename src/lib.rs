@@ -19,17 +19,36 @@
 //! them [`analysis`] (M10 fits) and, on top, [`validate`] (the validation
 //! suite and its positive controls) and the command line.
 //!
+//! A simulation from typed parameters, one sample of its observables, and
+//! an output folder written by the same session code as `cellagg run`:
+//!
 //! ```
 //! use cellagg::engine::{EngineKind, Simulation};
 //! use cellagg::model::params::Params;
+//! use cellagg::observe::schedule::SampleSpec;
+//! use cellagg::observe::series::{Column, Sample};
+//! use cellagg::run::session::{Records, Session, SessionOptions};
 //!
-//! // A small system: 60 cells on a 40 x 40 torus, 200 sweeps.
-//! let params = Params::from_sources(None, &["L=40".into(), "n0=60".into(), "t_max=200".into()])?;
+//! // 60 cells on a 40 x 40 torus, 200 sweeps, the event-driven engine.
+//! let params = Params::builder().l(40).n0(60).t_max(200).build()?;
 //! let mut sim = Simulation::new(&params, EngineKind::Kmc)?;
 //! let before = sim.state.clusters.count();
-//! sim.advance(params.t_max as f64);
-//! assert!(sim.state.clusters.count() <= before); // clusters only merge
-//! assert_eq!(sim.state.clusters.cells(), 60); // cells are conserved
+//! sim.advance(100.0);
+//! let sample = Sample::of(&sim.state, 100);
+//! assert!(sample.clusters <= before); // clusters only merge
+//! assert_eq!(sample.value(Column::Clusters), sample.clusters as f64);
+//!
+//! // The rest of the run into a folder: run.json, timeseries.csv, sizes.csv
+//! // and checkpoint.ckpt, as `cellagg run --samples lin:50` writes them.
+//! let dir = std::env::temp_dir().join(format!("cellagg-doc-{}", std::process::id()));
+//! let mut sim = Simulation::new(&params, EngineKind::Kmc)?;
+//! let mut session = Session::start(&dir, &sim, SampleSpec::Lin(50), None, Records::default())?;
+//! let end = session.run(&mut sim, &SessionOptions::default())?;
+//! let info = session.finish(&sim, end)?;
+//! assert_eq!(info.time, 200.0);
+//! let rows = std::fs::read_to_string(dir.join("timeseries.csv"))?.lines().count();
+//! assert_eq!(rows, 1 + 5); // header, then t = 0, 50, 100, 150, 200
+//! # std::fs::remove_dir_all(&dir)?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -4,13 +4,13 @@
 //! samples, at a sample time, after an arbitrary event, and when a finished
 //! run is extended to a larger t_max.
 
-use cellagg::engine::EngineKind;
-use cellagg::engine::Simulation;
-use cellagg::io::checkpoint::{self, Carried, Checkpoint};
+use cellagg::engine::{EngineKind, Simulation};
+use cellagg::io::checkpoint::{self, Checkpoint};
 use cellagg::model::params::{Boundary, Order, Params};
 use cellagg::observe::schedule::SampleSpec;
-use cellagg::run::driver::{self, Checkpoints, RunEnd, RunOptions};
+use cellagg::run::driver::{self, RunEnd, RunOptions};
 use cellagg::run::observers::Timeseries;
+use cellagg::run::session::{Records, Session, SessionOptions};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -74,47 +74,38 @@ fn full_run_checked(
     check_invariants: Option<u64>,
 ) {
     let mut sim = Simulation::new(params, kind).unwrap();
-    let mut series = Timeseries::open(dir, false).unwrap();
-    let save = |t: u64, sim: &Simulation| {
-        Checkpoint::capture(sim, spec, every)
-            .write(&checkpoint::periodic_path(dir, t))
-            .map_err(std::io::Error::other)
-    };
-    let opts = RunOptions {
-        checkpoints: every.map(|every| Checkpoints { every, save: &save }),
+    let mut session = Session::start(dir, &sim, spec, every, Records::default()).unwrap();
+    let opts = SessionOptions {
         check_invariants,
-        ..RunOptions::default()
+        ..SessionOptions::default()
     };
-    let times = spec.times(params.t_max);
-    let end = driver::run(&mut sim, &times, true, &mut [&mut series], &opts).unwrap();
+    let end = session.run(&mut sim, &opts).unwrap();
     assert_eq!(end, RunEnd::Finished);
-    Checkpoint::capture(&sim, spec, every)
-        .write(&checkpoint::final_path(dir))
-        .unwrap();
+    session.finish(&sim, end).unwrap();
 }
 
-/// What `cellagg resume CKPT --out out [--t-max t_max]` does, minus the CLI;
-/// returns the simulation at its end.
+/// What `cellagg resume CKPT --out out [--t-max t_max]` does, minus the CLI
+/// (the same session code); returns the simulation at its end.
 fn resume(ckpt: &Path, out: &Path, t_max: Option<u64>) -> Simulation {
     let ck = Checkpoint::read(ckpt).unwrap();
     let mut sim = ck.restore().unwrap();
     if let Some(t) = t_max {
-        sim.state.params.t_max = t;
+        sim.state.params = sim.state.params.with_t_max(t).unwrap();
     }
-    let times = ck.samples.times(sim.state.params.t_max);
-    let carried =
-        checkpoint::carry_timeseries(ckpt.parent().unwrap(), out, ck.time(), &times).unwrap();
-    assert!(matches!(carried, Carried::Rows(_)));
-    let mut series = Timeseries::open(out, true).unwrap();
-    let end = driver::run(
-        &mut sim,
-        &times,
-        false,
-        &mut [&mut series],
-        &RunOptions::default(),
+    let mut session = Session::resume(
+        out,
+        ckpt,
+        &sim,
+        ck.samples,
+        ck.checkpoint_every,
+        Records::default(),
+        Vec::new(),
     )
     .unwrap();
+    assert!(session.warnings().is_empty(), "{:?}", session.warnings());
+    let end = session.run(&mut sim, &SessionOptions::default()).unwrap();
     assert_eq!(end, RunEnd::Finished);
+    session.finish(&sim, end).unwrap();
     sim
 }
 
@@ -153,6 +144,11 @@ fn periodic_checkpoints_resume_byte_identically() {
             assert_eq!(
                 read(&out.join("timeseries.csv")),
                 reference,
+                "{name}, cut at {cut}"
+            );
+            assert_eq!(
+                read(&out.join("sizes.csv")),
+                read(&dir.join("sizes.csv")),
                 "{name}, cut at {cut}"
             );
             // The final state (RNG, clusters and their orders, catalogue,

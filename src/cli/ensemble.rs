@@ -13,7 +13,6 @@ use cellagg::run::ensemble::{
 use cellagg::run::observers::{ReplicaRecord, replica_dir};
 use cellagg::{VERSION, git_commit};
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -49,7 +48,8 @@ pub struct EnsembleArgs {
 /// `ensemble.json` and `replicas/replica-<k>/{timeseries,sizes}.csv`.
 pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
-    super::session::check_limits(args.samples, params.t_max, None)?;
+    cellagg::run::session::check_limits(args.samples, params.t_max, None)
+        .map_err(super::session::usage)?;
     if args.replicas > 1_000_000 {
         return Err(UsageError(format!("--replicas {}: at most 1000000", args.replicas)).into());
     }
@@ -58,20 +58,8 @@ pub fn run(args: EnsembleArgs) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let times = args.samples.times(params.t_max);
     let total = args.replicas * params.t_max;
-    let bar = if args.quiet || !std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let bar = indicatif::ProgressBar::new(total);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {pos}/{len} replica-sweeps ({eta} left) {msg}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_message(format!("{} replicas", args.replicas));
-        bar
-    };
+    let bar = super::progress::bar(total, "replica-sweeps", args.quiet);
+    bar.set_message(format!("{} replicas", args.replicas));
     let progress = |sweeps: f64| bar.inc(sweeps.round() as u64);
     let records: Vec<ReplicaRecord> = par_replicas(0..args.replicas, args.threads, |k| {
         let mut sim = Simulation::replica(&params, args.engine, k)?;

@@ -5,6 +5,7 @@ mod compare;
 mod ensemble;
 mod fit;
 mod plot;
+mod progress;
 mod records;
 mod resume;
 mod run;

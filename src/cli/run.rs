@@ -1,21 +1,15 @@
 //! `cellagg run`: one trajectory.
 
+use super::UsageError;
 use super::records::RecordArgs;
-use super::{UsageError, session};
-use anyhow::Context;
-use cellagg::engine::EngineKind;
-use cellagg::engine::Simulation;
+use super::session::{drive, usage};
+use cellagg::engine::{EngineKind, Simulation};
 use cellagg::model::params::Params;
 use cellagg::observe::schedule::SampleSpec;
-use cellagg::run::driver::{self, AtTimes, Checkpoints, Observer, RunOptions};
-use cellagg::run::observers::{Sizes, Timeseries};
-use cellagg::run::session::{RunInfo, write_run_info};
-use cellagg::{VERSION, git_commit};
+use cellagg::run::session::Session;
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 /// Parameters shared by `run` and `ensemble`.
 #[derive(Args, Debug, Clone)]
@@ -49,17 +43,15 @@ impl ParamArgs {
             .as_ref()
             .map(|p| p.display().to_string())
             .unwrap_or_default();
-        let mut sets = self.sets.clone();
+        let mut params =
+            Params::read_sources(text.as_deref().map(|t| (name.as_str(), t)), &self.sets)?;
         if let Some(seed) = self.seed {
-            sets.push(format!("seed={seed}"));
+            params.seed = seed;
         }
-        if let Some(t) = self.t_max {
-            sets.push(format!("t_max={t}"));
+        if let Some(t_max) = self.t_max {
+            params.t_max = t_max;
         }
-        Ok(Params::from_sources(
-            text.as_deref().map(|t| (name.as_str(), t)),
-            &sets,
-        )?)
+        Ok(params.validated()?)
     }
 }
 
@@ -104,81 +96,21 @@ pub struct RunArgs {
     pub checkpoint_every: Option<u64>,
 }
 
-/// A progress bar on stderr when it is a terminal, hidden otherwise.
-pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} sweeps ({eta} left) {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    bar
-}
-
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
-    session::check_limits(args.output.samples, params.t_max, args.checkpoint_every)?;
-    args.records.check(params.t_max)?;
-    let stop = session::install_signal_handlers()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output folder {}", args.out.display()))?;
-    let started = Instant::now();
     let mut sim = Simulation::new(&params, args.engine)?;
-    let times = args.output.samples.times(params.t_max);
-    let mut info = RunInfo {
-        version: VERSION.to_string(),
-        git_commit: git_commit().map(str::to_string),
-        engine: args.engine,
-        seed: params.seed,
-        params: params.clone(),
-        samples: args.output.samples.to_string(),
-        status: "running".into(),
-        time: 0.0,
-        wall_seconds: 0.0,
-        counters: sim.state.counters,
-        notes: Vec::new(),
-    };
-    write_run_info(&args.out, &info)?;
-    let series = Timeseries::open(&args.out, false)
-        .with_context(|| format!("cannot write {}", args.out.join("timeseries.csv").display()))?;
-    let sizes = Sizes::open(&args.out, false)
-        .with_context(|| format!("cannot write {}", args.out.join("sizes.csv").display()))?;
-    // Samples go to timeseries.csv and sizes.csv; snapshots and per-cluster
-    // tables add stops of their own.
-    let mut series = AtTimes::new(times.iter().copied(), series);
-    let mut sizes = AtTimes::new(times.iter().copied(), sizes);
-    let mut records = args.records.observers(&args.out);
-    let stops = driver::stop_times(&times, &args.records.times());
-    let mut observers: Vec<&mut dyn Observer> = vec![&mut series, &mut sizes];
-    observers.extend(records.iter_mut().map(|o| o.as_mut() as &mut dyn Observer));
-    let bar = progress_bar(params.t_max, args.output.quiet);
-    let progress = |t: f64| bar.set_position(t as u64);
-    let save = session::periodic_saver(&args.out, args.output.samples, args.checkpoint_every);
-    let opts = RunOptions {
-        check_invariants: args.output.check_invariants,
-        stop: Some(stop.as_ref()),
-        progress: Some(&progress),
-        progress_ticks: 200,
-        checkpoints: args
-            .checkpoint_every
-            .map(|every| Checkpoints { every, save: &save }),
-    };
-    let end = driver::run(&mut sim, &stops, true, &mut observers, &opts)?;
-    bar.finish_and_clear();
-    drop(observers);
-    drop((series, sizes, records));
-    session::finish(
+    let session = Session::start(
         &args.out,
         &sim,
-        end,
-        &mut info,
         args.output.samples,
         args.checkpoint_every,
-        started,
+        args.records.records(),
+    )
+    .map_err(usage)?;
+    drive(
+        session,
+        &mut sim,
+        args.output.check_invariants,
+        args.output.quiet,
     )
 }

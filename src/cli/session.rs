@@ -1,37 +1,27 @@
-//! What `run` and `resume` share: SIGINT/SIGTERM handling, periodic and
-//! final checkpoints in the output folder, limits on what a run may be asked
-//! to write, and the end of a run (`run.json`, one line on stderr, the exit
-//! code: 0 finished, 130 interrupted).
+//! What `run` and `resume` share on the command line: SIGINT/SIGTERM
+//! handling, driving a [`Session`] with a progress bar, and the end of a run
+//! (one line on stderr and the exit code: 0 finished, 130 interrupted).
 //!
 //! Interruption: the first SIGINT or SIGTERM sets a flag; the driver stops
 //! at the engine's next safe point (after the current event for `kmc`, at
-//! the end of the current sweep for `sweep`), the run writes
+//! the end of the current sweep for `sweep`), the session writes
 //! `checkpoint.ckpt` and `run.json` (every sample row is already flushed) and
-//! exits with 130, naming the checkpoint. A second signal exits at once with
-//! 130; the files on disk are still whole, because every one of them is
-//! written atomically or row by row.
+//! the process exits with 130, naming the checkpoint. A second signal exits
+//! at once with 130; the files on disk are still whole, because every one of
+//! them is written atomically or row by row.
 
 use super::UsageError;
+use super::progress;
 use cellagg::engine::Simulation;
-use cellagg::io::checkpoint::{self, Checkpoint};
-use cellagg::observe::schedule::SampleSpec;
+use cellagg::io::checkpoint;
 use cellagg::run::driver::RunEnd;
-use cellagg::run::session::{RunInfo, write_run_info};
-use std::path::Path;
+use cellagg::run::session::{Session, SessionError, SessionOptions};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Instant;
 
 /// Exit code of an interrupted run (128 + SIGINT, the shell convention).
 pub const EXIT_INTERRUPTED: u8 = 130;
-
-/// Most sample rows a run may be asked for (`--samples lin:K` with a huge
-/// t_max would otherwise allocate forever).
-pub const MAX_SAMPLES: u64 = 10_000_000;
-
-/// Most periodic checkpoints a run may be asked for.
-pub const MAX_CHECKPOINTS: u64 = 1_000_000;
 
 /// Installs the SIGINT/SIGTERM handlers and returns the stop flag they set.
 /// A signal that arrives while the flag is already set exits at once.
@@ -51,66 +41,39 @@ pub fn install_signal_handlers() -> anyhow::Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
-/// Refuses schedules that would write an unreasonable number of rows or
-/// checkpoint files.
-pub fn check_limits(
-    samples: SampleSpec,
-    t_max: u64,
-    checkpoint_every: Option<u64>,
-) -> Result<(), UsageError> {
-    if let SampleSpec::Lin(k) = samples
-        && t_max / k > MAX_SAMPLES
-    {
-        return Err(UsageError(format!(
-            "--samples {samples} with t_max = {t_max} asks for {} sample rows; at most {MAX_SAMPLES} are allowed (use a larger K or log:K)",
-            t_max / k
-        )));
-    }
-    if let Some(every) = checkpoint_every
-        && t_max / every > MAX_CHECKPOINTS
-    {
-        return Err(UsageError(format!(
-            "--checkpoint-every {every} with t_max = {t_max} asks for {} checkpoint files; at most {MAX_CHECKPOINTS} are allowed",
-            t_max / every
-        )));
-    }
-    Ok(())
-}
-
-/// The writer of `checkpoint-<t>.ckpt` for `--checkpoint-every`.
-pub fn periodic_saver(
-    out: &Path,
-    samples: SampleSpec,
-    checkpoint_every: Option<u64>,
-) -> impl Fn(u64, &Simulation) -> std::io::Result<()> + '_ {
-    move |t, sim| {
-        Checkpoint::capture(sim, samples, checkpoint_every)
-            .write(&checkpoint::periodic_path(out, t))
-            .map_err(std::io::Error::other)
+/// A session error as the command line reports it: a bad request is bad
+/// usage (exit code 2).
+pub fn usage(e: SessionError) -> anyhow::Error {
+    match e {
+        SessionError::Request(m) => UsageError(m).into(),
+        e => e.into(),
     }
 }
 
-/// Ends a run: writes `checkpoint.ckpt` and `run.json`, reports on stderr
-/// and returns the exit code (0 finished, 130 interrupted).
-pub fn finish(
-    out: &Path,
-    sim: &Simulation,
-    end: RunEnd,
-    info: &mut RunInfo,
-    samples: SampleSpec,
-    checkpoint_every: Option<u64>,
-    started: Instant,
+/// Runs `sim` in `session` to its t_max with a progress bar and signal
+/// handling, finishes the session and reports.
+pub fn drive(
+    mut session: Session,
+    sim: &mut Simulation,
+    check_invariants: Option<u64>,
+    quiet: bool,
 ) -> anyhow::Result<ExitCode> {
-    let path = checkpoint::final_path(out);
-    Checkpoint::capture(sim, samples, checkpoint_every).write(&path)?;
-    info.status = match end {
-        RunEnd::Finished => "finished".into(),
-        RunEnd::Interrupted(_) => "interrupted".into(),
+    for w in session.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let stop = install_signal_handlers()?;
+    let bar = progress::bar(sim.state.params.t_max, "sweeps", quiet);
+    bar.set_position(sim.time() as u64);
+    let progress = |t: f64| bar.set_position(t as u64);
+    let opts = SessionOptions {
+        check_invariants,
+        stop: Some(stop.as_ref()),
+        progress: Some(&progress),
     };
-    info.time = sim.time();
-    info.wall_seconds += started.elapsed().as_secs_f64();
-    info.counters = sim.state.counters;
-    write_run_info(out, info)?;
+    let end = session.run(sim, &opts).map_err(usage)?;
+    bar.finish_and_clear();
+    let dir = session.dir().to_path_buf();
+    let info = session.finish(sim, end).map_err(usage)?;
     match end {
         RunEnd::Finished => {
             eprintln!(
@@ -120,7 +83,7 @@ pub fn finish(
                 sim.state.clusters.count(),
                 sim.state.largest(),
                 info.wall_seconds,
-                out.display()
+                dir.display()
             );
             Ok(ExitCode::SUCCESS)
         }
@@ -128,7 +91,7 @@ pub fn finish(
             eprintln!(
                 "interrupted at t = {t} sweeps: checkpoint written to {p}; \
                  continue with `cellagg resume {p}`",
-                p = path.display()
+                p = checkpoint::final_path(&dir).display()
             );
             Ok(ExitCode::from(EXIT_INTERRUPTED))
         }

@@ -175,7 +175,7 @@ impl SizeClasses {
                 return Err(PartsError::KeyRange { key, keys });
             }
             let w = weight(key);
-            if !(w > 0.0) {
+            if w.is_nan() || w <= 0.0 {
                 return Err(PartsError::NoWeight {
                     key,
                     weight: w.to_string(),

@@ -34,11 +34,9 @@
 //!
 //! **Samples.** A checkpoint at time t is written after every sample at or
 //! before t (see [`crate::run::driver::run`]), so a resume takes the samples
-//! after t only, and [`carry_timeseries`] keeps the rows at or before t of
-//! the original `timeseries.csv` (dropping any written after the checkpoint,
-//! and any that the new schedule does not contain, e.g. the old t_max when a
-//! finished run is extended). The continued file is byte-identical to that
-//! of an uninterrupted run.
+//! after t only; `run::session` carries the rows at or before t of the
+//! original files, so the continued files are byte-identical to those of an
+//! uninterrupted run.
 //!
 //! **Restoring** ([`Checkpoint::restore`]) checks everything it rebuilds:
 //! parameter ranges, cluster tables, Moore-connectivity and separation of
@@ -453,89 +451,6 @@ fn check_envelope(bytes: &[u8]) -> Result<(u32, &[u8]), CheckpointError> {
         });
     }
     Ok((version, payload))
-}
-
-/// What [`carry_timeseries`] did.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Carried {
-    /// The original file was found; this many rows were kept.
-    Rows(usize),
-    /// No original `timeseries.csv` was found; the new file starts empty.
-    Missing,
-}
-
-/// Prepares `to_dir/timeseries.csv` for a resume at `time`: the header and
-/// the complete rows of `from_dir/timeseries.csv` whose `t` is at most
-/// `time` and belongs to the new sample schedule `times` (sorted), written
-/// atomically. `from_dir` and `to_dir` may be the same folder. Rows after
-/// `time` (written after the checkpoint by a run that was killed later) are
-/// dropped: the resumed run writes them again, identically.
-pub fn carry_timeseries(
-    from_dir: &Path,
-    to_dir: &Path,
-    time: f64,
-    times: &[u64],
-) -> io::Result<Carried> {
-    carry_rows(from_dir, to_dir, "timeseries.csv", time, times)
-}
-
-/// [`carry_timeseries`] for any CSV file `name` of sample rows with a `t`
-/// column, sorted by t (several rows may share a t, as in `sizes.csv`).
-pub fn carry_rows(
-    from_dir: &Path,
-    to_dir: &Path,
-    name: &str,
-    time: f64,
-    times: &[u64],
-) -> io::Result<Carried> {
-    let from = from_dir.join(name);
-    let text = match std::fs::read(&from) {
-        Ok(bytes) => bytes,
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            let to = to_dir.join(name);
-            if to.exists() {
-                write_atomic(&to, b"")?;
-            }
-            return Ok(Carried::Missing);
-        }
-        Err(e) => return Err(e),
-    };
-    let mut out: Vec<u8> = Vec::with_capacity(text.len());
-    let mut rows = 0;
-    let mut lines = text.split_inclusive(|&b| b == b'\n');
-    let mut t_column = None;
-    if let Some(header) = lines.next()
-        && header.ends_with(b"\n")
-    {
-        t_column = std::str::from_utf8(header)
-            .ok()
-            .and_then(|h| h.trim_end().split(',').position(|c| c == "t"));
-        if t_column.is_some() {
-            out.extend_from_slice(header);
-        }
-    }
-    if let Some(col) = t_column {
-        for line in lines {
-            if !line.ends_with(b"\n") {
-                break; // a partial last row
-            }
-            let t = std::str::from_utf8(line)
-                .ok()
-                .and_then(|l| l.trim_end().split(',').nth(col))
-                .and_then(|f| f.parse::<u64>().ok());
-            match t {
-                Some(t) if (t as f64) <= time => {
-                    if times.binary_search(&t).is_ok() {
-                        out.extend_from_slice(line);
-                        rows += 1;
-                    }
-                }
-                _ => break,
-            }
-        }
-    }
-    write_atomic(&to_dir.join(name), &out)?;
-    Ok(Carried::Rows(rows))
 }
 
 #[cfg(test)]

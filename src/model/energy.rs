@@ -75,11 +75,12 @@ impl EnergyField {
             pairs: [0; 3],
         }
     }
+
     /// Records a cell arriving at the (empty) site `s`.
     pub fn add(&mut self, lattice: &Lattice, s: u32) {
         let c = self.counts[s as usize];
-        for k in 0..3 {
-            self.pairs[k] += c[k] as u64;
+        for (pairs, &count) in self.pairs.iter_mut().zip(&c) {
+            *pairs += count as u64;
         }
         if !self.interior_rows(lattice, s, u8::wrapping_add) {
             for_kernel(&self.kernel, lattice, s, |site, k| {
@@ -96,8 +97,8 @@ impl EnergyField {
             });
         }
         let c = self.counts[s as usize];
-        for k in 0..3 {
-            self.pairs[k] -= c[k] as u64;
+        for (pairs, &count) in self.pairs.iter_mut().zip(&c) {
+            *pairs -= count as u64;
         }
     }
 

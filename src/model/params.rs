@@ -220,26 +220,12 @@ fn out_of_range(
     }
 }
 
-/// Prefixes a deserialisation message with the key (and value) that caused
-/// it, found by reading the keys one at a time (serde's messages do not name
-/// the field), and words Rust's type names for users.
-fn name_the_key(table: &toml::Table, message: &str) -> String {
-    let words = |m: &str| {
-        m.replace("expected usize", "expected a non-negative integer")
-            .replace("expected u64", "expected a non-negative integer")
-            .replace("expected f64", "expected a number")
-    };
-    for (key, value) in table {
-        let mut alone = toml::Table::new();
-        alone.insert(key.clone(), value.clone());
-        if let Err(e) = toml::Value::Table(alone).try_into::<Params>() {
-            if e.message().contains("out of range") {
-                return words(e.message());
-            }
-            return format!("{key} = {value}: {}", words(e.message()));
-        }
-    }
-    words(message)
+/// Words Rust's type names in a deserialisation message for users.
+fn in_words(message: &str) -> String {
+    message
+        .replace("expected usize", "expected a non-negative integer")
+        .replace("expected u64", "expected a non-negative integer")
+        .replace("expected f64", "expected a number")
 }
 
 impl Params {
@@ -290,12 +276,19 @@ impl Params {
         Ok(())
     }
 
-    /// Builds parameters from an optional TOML text and `--set key=value`
-    /// overrides (later wins), then validates them.
+    /// Builds parameters from an optional TOML text (`(name, text)`) and
+    /// `--set key=value` overrides (later wins), then validates them.
     ///
     /// `--set` values are TOML values; a bare word such as `walls` is taken
     /// as a string, so `--set boundary=walls` works without quotes.
     pub fn from_sources(file: Option<(&str, &str)>, sets: &[String]) -> Result<Params, ParamError> {
+        Params::read_sources(file, sets)?.validated()
+    }
+
+    /// [`Params::from_sources`] without the range checks, for callers that
+    /// override typed values before validating (command-line flags win over
+    /// `--set`).
+    pub fn read_sources(file: Option<(&str, &str)>, sets: &[String]) -> Result<Params, ParamError> {
         let mut table = toml::Table::new();
         if let Some((name, text)) = file {
             table = text.parse::<toml::Table>().map_err(|e| ParamError::Parse {
@@ -316,19 +309,50 @@ impl Params {
                 .unwrap_or_else(|| toml::Value::String(value.to_string()));
             table.insert(key.to_string(), parsed);
         }
-        let params: Params =
-            toml::Value::Table(table.clone())
-                .try_into()
-                .map_err(|e: toml::de::Error| ParamError::Parse {
-                    source_name: match file {
-                        Some((name, _)) if sets.is_empty() => name.to_string(),
-                        Some((name, _)) => format!("{name} with --set"),
-                        None => "--set".to_string(),
-                    },
-                    message: name_the_key(&table, e.message()),
-                })?;
-        params.validate()?;
-        Ok(params)
+        let source_name = match file {
+            Some((name, _)) if sets.is_empty() => name.to_string(),
+            Some((name, _)) => format!("{name} with --set"),
+            None => "--set".to_string(),
+        };
+        serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(
+            |e: serde_path_to_error::Error<toml::de::Error>| {
+                let key = e.path().iter().next().map(|k| k.to_string());
+                let inner = e.into_inner();
+                let message = in_words(inner.message());
+                // Range errors of the value itself (n_c) already name it.
+                let message = match key.as_deref().and_then(|k| table.get(k).map(|v| (k, v))) {
+                    Some((k, v)) if !message.contains("out of range") => {
+                        format!("{k} = {v}: {message}")
+                    }
+                    _ => message,
+                };
+                ParamError::Parse {
+                    source_name,
+                    message,
+                }
+            },
+        )
+    }
+
+    /// These parameters, if every range holds.
+    pub fn validated(self) -> Result<Params, ParamError> {
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// The same parameters with another `t_max` (validated): how `resume`
+    /// extends or shortens a run.
+    pub fn with_t_max(&self, t_max: u64) -> Result<Params, ParamError> {
+        Params {
+            t_max,
+            ..self.clone()
+        }
+        .validated()
+    }
+
+    /// A builder starting from the defaults (the paper's Fig. 3 run).
+    pub fn builder() -> ParamsBuilder {
+        ParamsBuilder(Params::default())
     }
 
     /// Number of lattice sites, L*L.
@@ -339,6 +363,76 @@ impl Params {
     /// Area density n0 / L^2.
     pub fn density(&self) -> f64 {
         self.n0 as f64 / self.sites() as f64
+    }
+}
+
+/// Typed construction of [`Params`]: start from the defaults, set what
+/// differs, and [`ParamsBuilder::build`] validates.
+///
+/// ```
+/// use cellagg::model::params::{Boundary, CriticalSize, Params};
+///
+/// let p = Params::builder()
+///     .l(40)
+///     .n0(60)
+///     .beta(0.005)
+///     .n_c(CriticalSize::Infinite)
+///     .boundary(Boundary::Walls)
+///     .build()?;
+/// assert_eq!(p.sites(), 1600);
+/// assert!(Params::builder().n0(0).build().is_err());
+/// # Ok::<(), cellagg::model::params::ParamError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct ParamsBuilder(Params);
+
+macro_rules! setters {
+    ($($(#[doc = $doc:literal])* $name:ident: $ty:ty;)*) => {
+        impl ParamsBuilder {
+            $(
+                $(#[doc = $doc])*
+                pub fn $name(mut self, value: $ty) -> Self {
+                    self.0.$name = value;
+                    self
+                }
+            )*
+        }
+    };
+}
+
+setters! {
+    /// Lattice side `L`.
+    l: usize;
+    /// Cells deposited.
+    n0: usize;
+    /// Motility constant.
+    mu: f64;
+    /// Rolling coefficient.
+    beta: f64;
+    /// Critical size.
+    n_c: CriticalSize;
+    /// Binding weights (eps1, eps2, eps3).
+    eps: [f64; 3];
+    /// Energy neighbourhood (M3).
+    neighbourhood: Neighbourhood;
+    /// Lattice edges (M1).
+    boundary: Boundary;
+    /// Initial placement (M2).
+    deposition: Deposition;
+    /// Visiting order of the sweep engine (M5).
+    order: Order;
+    /// RNG seed.
+    seed: u64;
+    /// Simulated time in sweeps.
+    t_max: u64;
+    /// Smallest cluster used in fractal-dimension fits.
+    n_min: usize;
+}
+
+impl ParamsBuilder {
+    /// The parameters, validated.
+    pub fn build(self) -> Result<Params, ParamError> {
+        self.0.validated()
     }
 }
 
