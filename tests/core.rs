@@ -224,7 +224,7 @@ fn check_action(
                 ));
             }
         }
-        Outcome::Rolled { cell, target } => {
+        Outcome::Rolled { cell, target, .. } => {
             let from = rolling(cell)?;
             target_ok(from, target)?;
             if !brute_connected_after(prev, id, from, target) {
@@ -1034,6 +1034,7 @@ fn a_translation_touching_two_clusters_merges_all_three() {
         if action.outcome
             == (Outcome::Rolled {
                 cell: 1,
+                from: state.clusters.site_of(1),
                 target: site(&state, 6, 5),
             })
         {

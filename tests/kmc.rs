@@ -184,7 +184,7 @@ fn key(a: &Action) -> Key {
         Outcome::NoSite { cell } => (c, 3, cell, 0),
         Outcome::Rejected { cell, target } => (c, 4, cell, target),
         Outcome::Vetoed { cell, target } => (c, 5, cell, target),
-        Outcome::Rolled { cell, target } => (c, 6, cell, target),
+        Outcome::Rolled { cell, target, .. } => (c, 6, cell, target),
     }
 }
 

@@ -248,11 +248,10 @@ impl Selection for SizeClasses {
         self.total
     }
 
-    fn pick(&self, rng: &mut SimRng) -> Option<u32> {
+    fn pick_at(&self, mut u: f64, rng: &mut SimRng) -> Option<u32> {
         if self.total <= 0.0 {
             return None;
         }
-        let mut u = rng.random::<f64>() * self.total;
         let mut chosen = None;
         for c in &self.classes {
             chosen = Some(c);

@@ -10,7 +10,9 @@
 //! ([`crate::run::driver`]).
 //!
 //! - [`sweep`]: the paper's algorithm, sweep by sweep (M5), the ground truth;
-//! - [`kmc`]: the event-driven engine (M8), the default.
+//! - [`kmc`]: the event-driven engine (M8), the default, with rejection-free
+//!   rolling (M8.1); `kmc-attempts` is the same engine rolling every cluster
+//!   by attempts.
 //!
 //! A [`Simulation`] is a state, its one random stream and the engine that
 //! advances it; [`AnyEngine`] is the engine chosen at run time.
@@ -24,6 +26,7 @@ pub mod clock;
 pub mod kmc;
 pub mod select;
 pub mod sweep;
+pub mod tree;
 
 use crate::model::params::Params;
 use crate::model::rules::{Action, Physics};
@@ -49,20 +52,35 @@ pub fn replica_stream(seed: u64, replica: u64) -> SimRng {
 
 /// Which engine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum EngineKind {
-    /// Event-driven kinetic Monte Carlo (M8), the default.
+    /// Event-driven kinetic Monte Carlo (M8) with rejection-free rolling
+    /// (M8.1), the default.
     Kmc,
+    /// Event-driven kinetic Monte Carlo (M8) whose clusters all roll by
+    /// attempts (the engine before M8.1).
+    KmcAttempts,
     /// The paper's sweeps (M5), the ground truth.
     Sweep,
 }
 
+impl EngineKind {
+    /// Every engine.
+    pub const ALL: [EngineKind; 3] = [EngineKind::Kmc, EngineKind::KmcAttempts, EngineKind::Sweep];
+
+    /// The name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineKind::Kmc => "kmc",
+            EngineKind::KmcAttempts => "kmc-attempts",
+            EngineKind::Sweep => "sweep",
+        }
+    }
+}
+
 impl std::fmt::Display for EngineKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            EngineKind::Kmc => "kmc",
-            EngineKind::Sweep => "sweep",
-        })
+        f.write_str(self.name())
     }
 }
 
@@ -125,6 +143,8 @@ impl<E: Engine + ?Sized> Engine for Box<E> {
 pub enum AnyEngine {
     /// See [`kmc::Kmc`].
     Kmc(kmc::Kmc),
+    /// See [`kmc::KmcAttempts`].
+    KmcAttempts(kmc::KmcAttempts),
     /// See [`sweep::Sweep`].
     Sweep(sweep::Sweep),
 }
@@ -134,6 +154,7 @@ impl AnyEngine {
     pub fn new(kind: EngineKind, state: &State, time: f64) -> AnyEngine {
         match kind {
             EngineKind::Kmc => AnyEngine::Kmc(kmc::Kmc::new(state, time)),
+            EngineKind::KmcAttempts => AnyEngine::KmcAttempts(kmc::KmcAttempts::new(state, time)),
             EngineKind::Sweep => AnyEngine::Sweep(sweep::Sweep::new(state, time)),
         }
     }
@@ -142,6 +163,7 @@ impl AnyEngine {
     pub fn kind(&self) -> EngineKind {
         match self {
             AnyEngine::Kmc(_) => EngineKind::Kmc,
+            AnyEngine::KmcAttempts(_) => EngineKind::KmcAttempts,
             AnyEngine::Sweep(_) => EngineKind::Sweep,
         }
     }
@@ -149,6 +171,7 @@ impl AnyEngine {
     fn inner(&self) -> &dyn Engine {
         match self {
             AnyEngine::Kmc(e) => e,
+            AnyEngine::KmcAttempts(e) => e,
             AnyEngine::Sweep(e) => e,
         }
     }
@@ -156,6 +179,7 @@ impl AnyEngine {
     fn inner_mut(&mut self) -> &mut dyn Engine {
         match self {
             AnyEngine::Kmc(e) => e,
+            AnyEngine::KmcAttempts(e) => e,
             AnyEngine::Sweep(e) => e,
         }
     }

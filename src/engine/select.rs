@@ -11,6 +11,7 @@
 
 use super::SimRng;
 use crate::model::state::InvariantError;
+use rand::RngExt;
 
 /// Items (ids `0..ids`) filed under integer keys, each key with one weight
 /// shared by all its items, picked with probability proportional to weight.
@@ -27,7 +28,16 @@ pub trait Selection: Clone + std::fmt::Debug + Send + Sync {
 
     /// An item drawn with probability weight / total; `None` when nothing
     /// has positive weight.
-    fn pick(&self, rng: &mut SimRng) -> Option<u32>;
+    fn pick(&self, rng: &mut SimRng) -> Option<u32> {
+        let u = rng.random::<f64>() * self.total();
+        self.pick_at(u, rng)
+    }
+
+    /// The item at cumulative weight `u` (0 <= u < total, in the
+    /// selection's own order), drawing from `rng` what it needs beyond `u`;
+    /// `None` when nothing has positive weight. An engine that picks among
+    /// several groups draws one `u` over all of them.
+    fn pick_at(&self, u: f64, rng: &mut SimRng) -> Option<u32>;
 
     /// Every filed item as `(id, key, weight)`, by increasing id (checks).
     fn filed(&self) -> Vec<(u32, usize, f64)>;

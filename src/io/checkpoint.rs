@@ -47,7 +47,7 @@
 //! Cost: O(n0) numbers in the payload (about 10-20 bytes per cell); reading
 //! and restoring is O(L^2 + n0).
 
-use crate::engine::kmc::Kmc;
+use crate::engine::kmc::{EngineParts, Kmc, KmcAttempts, RestoreError};
 use crate::engine::sweep::Sweep;
 use crate::engine::{AnyEngine, Engine, EngineKind, SimRng, Simulation};
 use crate::io::files::write_atomic;
@@ -160,15 +160,27 @@ pub enum CheckpointError {
 
 /// The engine part of a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum EngineCheckpoint {
     /// The sweep engine, between sweeps: nothing beyond the clock.
     Sweep,
-    /// The event-driven engine.
+    /// The event-driven engine with rejection-free rolling. Its cell weights
+    /// are a function of the state, rebuilt on restore.
     Kmc {
         /// Bits of the pending next event's absolute time, if drawn.
         next_event_bits: Option<u64>,
-        /// Size classes and their members, in catalogue order.
+        /// Size classes of the attempt-rolling clusters and their members,
+        /// in pick order.
+        catalogue: Vec<(usize, Vec<u32>)>,
+        /// Size classes of the rejection-free clusters that can translate.
+        movers: Vec<(usize, Vec<u32>)>,
+    },
+    /// The event-driven engine rolling every cluster by attempts (version-1
+    /// files call it `kmc`).
+    KmcAttempts {
+        /// Bits of the pending next event's absolute time, if drawn.
+        next_event_bits: Option<u64>,
+        /// Size classes and their members, in pick order.
         catalogue: Vec<(usize, Vec<u32>)>,
     },
 }
@@ -207,9 +219,17 @@ impl Checkpoint {
     ) -> Checkpoint {
         let engine = match &sim.engine {
             AnyEngine::Sweep(_) => EngineCheckpoint::Sweep,
-            AnyEngine::Kmc(k) => EngineCheckpoint::Kmc {
+            AnyEngine::Kmc(k) => {
+                let parts = k.to_parts();
+                EngineCheckpoint::Kmc {
+                    next_event_bits: k.next_event().map(f64::to_bits),
+                    catalogue: parts.attempts,
+                    movers: parts.movers,
+                }
+            }
+            AnyEngine::KmcAttempts(k) => EngineCheckpoint::KmcAttempts {
                 next_event_bits: k.next_event().map(f64::to_bits),
-                catalogue: k.selection().to_parts(),
+                catalogue: k.to_parts().attempts,
             },
         };
         Checkpoint {
@@ -235,6 +255,7 @@ impl Checkpoint {
         match self.engine {
             EngineCheckpoint::Sweep => EngineKind::Sweep,
             EngineCheckpoint::Kmc { .. } => EngineKind::Kmc,
+            EngineCheckpoint::KmcAttempts { .. } => EngineKind::KmcAttempts,
         }
     }
 
@@ -280,23 +301,42 @@ impl Checkpoint {
             counters: self.counters,
         };
         state.check_invariants().map_err(|e| bad(e.to_string()))?;
+        let pending = |bits: &Option<u64>| {
+            let next_event = bits.map(f64::from_bits);
+            match next_event {
+                Some(t) if t.is_nan() || t < time => Err(bad(format!(
+                    "pending event at t = {t} lies before the clock ({time})"
+                ))),
+                _ => Ok(next_event),
+            }
+        };
+        let catalogue_error = |e: RestoreError| bad(format!("rate catalogue: {e}"));
         let engine = match &self.engine {
             EngineCheckpoint::Sweep => AnyEngine::Sweep(Sweep::new(&state, time)),
             EngineCheckpoint::Kmc {
                 next_event_bits,
                 catalogue,
+                movers,
             } => {
-                let next_event = next_event_bits.map(f64::from_bits);
-                if let Some(t) = next_event
-                    && (t.is_nan() || t < time)
-                {
-                    return Err(bad(format!(
-                        "pending event at t = {t} lies before the clock ({time})"
-                    )));
-                }
-                let kmc = Kmc::restore(&state, time, next_event, catalogue.clone())
-                    .map_err(|e| bad(format!("rate catalogue: {e}")))?;
+                let parts = EngineParts {
+                    attempts: catalogue.clone(),
+                    movers: movers.clone(),
+                };
+                let kmc = Kmc::restore(&state, time, pending(next_event_bits)?, parts)
+                    .map_err(catalogue_error)?;
                 AnyEngine::Kmc(kmc)
+            }
+            EngineCheckpoint::KmcAttempts {
+                next_event_bits,
+                catalogue,
+            } => {
+                let parts = EngineParts {
+                    attempts: catalogue.clone(),
+                    movers: Vec::new(),
+                };
+                let kmc = KmcAttempts::restore(&state, time, pending(next_event_bits)?, parts)
+                    .map_err(catalogue_error)?;
+                AnyEngine::KmcAttempts(kmc)
             }
         };
         debug_assert_eq!(engine.time().to_bits(), self.time_bits);
@@ -357,6 +397,8 @@ impl Checkpoint {
             .is_some_and(|k| k == "kmc");
         if kmc {
             take_variant(doc.get_mut("engine"), "event selection or clock")?;
+            // Version 1 knew one event-driven engine, the attempt-based one.
+            doc["engine"]["kind"] = "kmc-attempts".into();
         }
         serde_json::from_value(doc).map_err(payload_error)
     }

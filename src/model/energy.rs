@@ -141,15 +141,56 @@ impl EnergyField {
     /// `s`, with `a` counted empty for En (M7). O(1).
     #[inline]
     pub fn roll_de(&self, lattice: &Lattice, a: u32, s: u32) -> f64 {
+        self.de_of(self.roll_diff(lattice, a, s))
+    }
+
+    /// The integers behind [`EnergyField::roll_de`]: for each class k,
+    /// d_k = (cells of class k around `a`) - (cells of class k around `s`
+    /// once the cell at `a` has left), so that dE = sum_k eps_k d_k.
+    /// |d_k| never exceeds the size of class k ([`EnergyField::class_sizes`]).
+    #[inline]
+    pub fn roll_diff(&self, lattice: &Lattice, a: u32, s: u32) -> [i32; 3] {
         let (dx, dy) = lattice.delta(a, s);
         let own = class_of(self.neighbourhood, dx, dy);
         let (ca, cs) = (self.counts[a as usize], self.counts[s as usize]);
+        std::array::from_fn(|k| ca[k] as i32 - (cs[k] as i32 - (own == Some(k)) as i32))
+    }
+
+    /// dE = sum_k eps_k d_k of a [`EnergyField::roll_diff`], summed in class
+    /// order (the same floating-point operations every time).
+    #[inline]
+    pub fn de_of(&self, d: [i32; 3]) -> f64 {
         let mut de = 0.0;
-        for k in 0..3 {
-            let at_s = cs[k] as i32 - (own == Some(k)) as i32;
-            de += self.eps[k] * (ca[k] as i32 - at_s) as f64;
+        for (eps, d) in self.eps.iter().zip(d) {
+            de += eps * d as f64;
         }
         de
+    }
+
+    /// The number of kernel sites of each class (8, 16, 24 for `rings`;
+    /// 4, 4, 4 for `shells`).
+    pub fn class_sizes(&self) -> [usize; 3] {
+        let mut sizes = [0; 3];
+        for &(_, _, k) in &self.kernel {
+            sizes[k as usize] += 1;
+        }
+        sizes
+    }
+
+    /// Largest |dx| or |dy| of a kernel site: how far a cell's arrival or
+    /// departure changes the field (3 for `rings`, 2 for `shells`).
+    pub fn reach(&self) -> i32 {
+        self.kernel
+            .iter()
+            .map(|&(dx, dy, _)| dx.abs().max(dy.abs()))
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The energy-class counts (n1, n2, n3) around site `s`.
+    #[inline]
+    pub fn counts_at(&self, s: u32) -> [u8; 3] {
+        self.counts[s as usize]
     }
 
     /// Total pair energy -sum_k eps_k * pairs_k. O(1).

@@ -47,6 +47,15 @@ pub trait Physics: Clone + std::fmt::Debug + Send + Sync {
         to: u32,
     ) -> bool;
 
+    /// The weight of one cell's rolling moves in M8.1, given the number
+    /// `empty` (>= 1) of its empty neighbour sites and the sum of the
+    /// Metropolis acceptances of the moves to them: the uniform choice of a
+    /// target makes it `acceptances / empty`.
+    #[inline]
+    fn roll_weight(&self, empty: usize, acceptances: f64) -> f64 {
+        acceptances / empty as f64
+    }
+
     /// Unconditional rolling probability p_roll(n) = (1 - p_move) P_r (M8).
     #[inline]
     fn p_roll(&self, n: usize) -> f64 {
@@ -152,6 +161,8 @@ pub enum Outcome {
     Rolled {
         /// Chosen cell.
         cell: u32,
+        /// Its former site.
+        from: u32,
         /// New site.
         target: u32,
     },
@@ -377,5 +388,5 @@ fn roll_to<P: Physics>(
     energy.add(lattice, target);
     counters.rolls += 1;
     let merge = clusters.merge_touching(lattice, id, &[target]);
-    (Outcome::Rolled { cell, target }, merge)
+    (Outcome::Rolled { cell, from, target }, merge)
 }

@@ -94,7 +94,10 @@ impl Selection for SizeBiasedPick {
         self.0.total()
     }
 
-    fn pick(&self, rng: &mut SimRng) -> Option<u32> {
+    /// `u` is a position in the unbiased total; it is mapped onto the
+    /// biased weights, so the control is picked among the other groups of an
+    /// engine as often as the model's selection, but biased inside.
+    fn pick_at(&self, u: f64, rng: &mut SimRng) -> Option<u32> {
         let biased = |c: &crate::engine::catalogue::Class| {
             c.weight() * c.members().len() as f64 * c.key() as f64
         };
@@ -102,7 +105,7 @@ impl Selection for SizeBiasedPick {
         if total <= 0.0 {
             return None;
         }
-        let mut u = rng.random::<f64>() * total;
+        let mut u = u / self.0.total() * total;
         let mut chosen = None;
         for c in self.0.classes() {
             chosen = Some(c);

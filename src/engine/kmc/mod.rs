@@ -1,0 +1,398 @@
+//! The event-driven engine (docs/model.md M8): per-cluster rates, Gillespie
+//! selection, continuous time in sweeps, and rejection-free rolling (M8.1).
+//!
+//! Every cluster carries a Poisson clock of rate 1 per sweep, and only ticks
+//! that can change the state are simulated. The events come from three
+//! groups, picked by their total rates:
+//! - clusters that roll by *attempts* fire at rate a(n) = p_move + p_roll
+//!   ([`Physics::rate`]) and then act through [`crate::model::rules`],
+//!   conditioned on not staying put: a translation, or a rolling attempt
+//!   that Metropolis or the veto may still reject;
+//! - clusters that roll *rejection-free* (which ones: the [`Rolling`]
+//!   policy) translate at rate p_move(n), from a group of their own;
+//! - their rolling moves fire directly from per-cell weights, every pick an
+//!   accepted Metropolis move ([`weights`]): only a veto, decided when the
+//!   move is picked, can leave the state unchanged.
+//!
+//! The two cluster groups are [`Selection`]s keyed by size (all clusters of
+//! one size share one rate); the cell weights sit in a sum tree. Waiting
+//! times come from a [`Clock`] with the total rate R of the three groups.
+//!
+//! The engine is generic over its physics, selection, clock and rolling
+//! policy. [`Kmc`] is the default engine (`--engine kmc`: the model,
+//! [`SizeClasses`], [`Poisson`], [`Immobile`]); [`KmcAttempts`]
+//! (`--engine kmc-attempts`) rolls every cluster by attempts, as before
+//! M8.1, and is kept as an exact engine of its own for the validation
+//! suite; the suite's controls swap one of the parts.
+//!
+//! Sampling: the pending next event is kept between calls to
+//! [`Engine::advance`], so stopping at a sample time (or at t_max) and
+//! continuing gives exactly the uninterrupted trajectory. With R = 0 the
+//! clock jumps to the requested time.
+//!
+//! Costs: an event without a merge costs no selection update; a state
+//! change updates the weights within reach + 1 of each site that changed
+//! ([`weights`]), a merge the weights of the merged cluster.
+
+pub mod weights;
+
+use super::catalogue::{PartsError, SizeClasses};
+use super::clock::{Clock, Poisson};
+use super::select::Selection;
+use super::{Engine, OnAction, Reached, SimRng};
+use crate::model::rates::Decision;
+use crate::model::rules::{Action, Model, Outcome, Physics, perform, perform_roll_to};
+use crate::model::state::{InvariantError, State};
+use rand::RngExt;
+use std::ops::ControlFlow;
+pub use weights::{AllRolling, Attempts, Immobile, Rolling};
+use weights::RollWeights;
+
+/// The event-driven engine (see the module docs).
+#[derive(Clone, Debug)]
+pub struct EventEngine<P, S, C, R> {
+    physics: P,
+    clock: C,
+    policy: R,
+    /// Clusters that roll by attempts: key n, weight a(n).
+    attempts: S,
+    /// Clusters that roll rejection-free and can translate: key n, weight
+    /// p_move(n).
+    movers: S,
+    /// Per-cell weights of the rejection-free rolling moves.
+    rolls: RollWeights,
+    /// Whether each cluster id rolls rejection-free, and how many do.
+    weighted: Vec<bool>,
+    weighted_count: usize,
+    time: f64,
+    /// Absolute time of the next event, once drawn (infinite when R = 0).
+    next_event: Option<f64>,
+    /// Scratch: the cells of a translating cluster.
+    moved: Vec<u32>,
+}
+
+/// The default engine: rejection-free rolling for clusters that cannot
+/// translate.
+pub type Kmc<P = Model, S = SizeClasses, C = Poisson> = EventEngine<P, S, C, Immobile>;
+
+/// The event-driven engine with attempt-based rolling for every cluster.
+pub type KmcAttempts<P = Model, S = SizeClasses, C = Poisson> = EventEngine<P, S, C, Attempts>;
+
+/// Why [`EventEngine::restore`] refused saved engine data.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum RestoreError {
+    /// The saved classes are not self-consistent.
+    #[error(transparent)]
+    Parts(#[from] PartsError),
+    /// The saved classes do not describe the state.
+    #[error("{0}")]
+    State(String),
+}
+
+/// The saved part of an event engine: the orders of its two cluster
+/// selections (they decide which cluster a given random number picks) and
+/// the pending event. The cell weights are a function of the state.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct EngineParts {
+    /// Size classes of the attempt-rolling clusters, in pick order.
+    pub attempts: Vec<(usize, Vec<u32>)>,
+    /// Size classes of the rejection-free clusters that can translate.
+    pub movers: Vec<(usize, Vec<u32>)>,
+}
+
+impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
+    /// The model's engine for `state` at `time`; the first waiting time is
+    /// drawn on the first call to `advance`.
+    pub fn new(state: &State, time: f64) -> Self {
+        Self::with_parts(state, time, Model::new(&state.params), Poisson)
+    }
+
+    /// An engine continuing exactly from saved parts (the selections in
+    /// their saved orders), the clock and the pending event. Fails when the
+    /// saved classes do not fit `state`.
+    pub fn restore(
+        state: &State,
+        time: f64,
+        next_event: Option<f64>,
+        parts: EngineParts,
+    ) -> Result<Self, RestoreError> {
+        let physics = Model::new(&state.params);
+        let c = &state.clusters;
+        let (ids, keys) = (c.id_bound(), c.cells());
+        let attempts = SizeClasses::from_parts(parts.attempts, ids, keys, |n| physics.rate(n))?;
+        let movers = SizeClasses::from_parts(parts.movers, ids, keys, |n| physics.p_move(n))?;
+        let mut kmc = Self::with_parts(state, time, physics, Poisson);
+        kmc.attempts = attempts;
+        kmc.movers = movers;
+        kmc.next_event = next_event;
+        kmc.check_filing(state).map_err(|e| RestoreError::State(e.0))?;
+        Ok(kmc)
+    }
+
+    /// The saved part of the engine (checkpoints).
+    pub fn to_parts(&self) -> EngineParts {
+        EngineParts {
+            attempts: self.attempts.to_parts(),
+            movers: self.movers.to_parts(),
+        }
+    }
+}
+
+impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
+    /// An engine with the given physics, selection type and clock (the
+    /// validation suite's controls), for `state` at `time`.
+    pub fn with_parts(state: &State, time: f64, physics: P, clock: C) -> Self {
+        let c = &state.clusters;
+        let (ids, keys) = (c.id_bound(), c.cells());
+        let mut kmc = EventEngine {
+            attempts: S::with_capacity(ids, keys),
+            movers: S::with_capacity(ids, keys),
+            rolls: RollWeights::build::<P, R>(state, &physics),
+            weighted: vec![false; ids],
+            weighted_count: 0,
+            physics,
+            clock,
+            policy: R::default(),
+            time,
+            next_event: None,
+            moved: Vec::new(),
+        };
+        for &id in c.alive() {
+            kmc.file(state, id);
+        }
+        kmc
+    }
+
+    /// Files living cluster `id` in the group its mode and size call for.
+    fn file(&mut self, state: &State, id: u32) {
+        let n = state.clusters.size(id);
+        let weighted = R::weighted(&self.physics, n);
+        if weighted {
+            self.attempts.update(id, 0, 0.0);
+            self.movers.update(id, n, self.physics.p_move(n));
+        } else {
+            self.attempts.update(id, n, self.physics.rate(n));
+            self.movers.update(id, 0, 0.0);
+        }
+        self.set_weighted(id, weighted);
+    }
+
+    /// Removes retired cluster `id` from every group.
+    fn retire(&mut self, id: u32) {
+        self.attempts.update(id, 0, 0.0);
+        self.movers.update(id, 0, 0.0);
+        self.set_weighted(id, false);
+    }
+
+    fn set_weighted(&mut self, id: u32, weighted: bool) {
+        let was = std::mem::replace(&mut self.weighted[id as usize], weighted);
+        self.weighted_count = self.weighted_count + usize::from(weighted) - usize::from(was);
+    }
+
+    /// The pending next event time, if drawn.
+    pub fn next_event(&self) -> Option<f64> {
+        self.next_event
+    }
+
+    /// Total event rate R per sweep: attempt clusters, translations of
+    /// rejection-free clusters, and rejection-free rolling moves.
+    pub fn total_rate(&self) -> f64 {
+        self.attempts.total() + self.movers.total() + self.rolls.total()
+    }
+
+    /// The selection of attempt-rolling clusters (read-only).
+    pub fn selection(&self) -> &S {
+        &self.attempts
+    }
+
+    /// The rolling policy in force.
+    pub fn policy(&self) -> R {
+        self.policy
+    }
+
+    /// Whether the two selections file exactly the living clusters, each in
+    /// the group of its mode, under its size, with the weight of that size,
+    /// bit for bit; and whether the modes are flagged.
+    fn check_filing(&self, state: &State) -> Result<(), InvariantError> {
+        let c = &state.clusters;
+        let physics = &self.physics;
+        let weighted = |id: u32| R::weighted(physics, c.size(id));
+        check_group(state, "attempt", &self.attempts, |id| !weighted(id), |n| physics.rate(n))?;
+        check_group(state, "mover", &self.movers, weighted, |n| physics.p_move(n))?;
+        for &id in c.alive() {
+            if self.weighted[id as usize] != weighted(id) {
+                return Err(InvariantError(format!("cluster {id} has the wrong rolling mode")));
+            }
+        }
+        let count = self.weighted.iter().filter(|&&w| w).count();
+        if count != self.weighted_count {
+            return Err(InvariantError(format!(
+                "{} rejection-free clusters counted, {count} flagged",
+                self.weighted_count
+            )));
+        }
+        Ok(())
+    }
+
+    /// Performs one event at the current time; `None` when the total rate
+    /// is zero.
+    pub fn step(&mut self, state: &mut State, rng: &mut SimRng) -> Option<Action> {
+        let (a, m, w) = (self.attempts.total(), self.movers.total(), self.rolls.total());
+        let total = a + m + w;
+        if !(total > 0.0) {
+            return None;
+        }
+        let u = rng.random::<f64>() * total;
+        let action = if u < a || (m <= 0.0 && w <= 0.0) {
+            let id = self.attempts.pick_at(u, rng)?;
+            let decision = self.physics.decide_event(state.clusters.size(id), rng);
+            self.act(state, id, decision, rng)
+        } else if u - a < m || w <= 0.0 {
+            let id = self.movers.pick_at(u - a, rng)?;
+            self.act(state, id, Decision::Translate, rng)
+        } else {
+            let (cell, target) = self.rolls.pick(state, u - a - m, rng)?;
+            let id = state.clusters.cluster_of(cell);
+            perform_roll_to(state, &self.physics, id, cell, target)
+        };
+        self.after(state, &action);
+        Some(action)
+    }
+
+    /// Carries out `decision` for cluster `id` and remembers, when weights
+    /// may need it, which cells a translation moves.
+    fn act(&mut self, state: &mut State, id: u32, decision: Decision, rng: &mut SimRng) -> Action {
+        self.moved.clear();
+        if self.weighted_count > 0 && decision == Decision::Translate {
+            self.moved.extend_from_slice(state.clusters.members(id));
+        }
+        perform(state, &self.physics, id, None, decision, rng)
+    }
+
+    /// Brings the groups and the weights up to date after `action`.
+    fn after(&mut self, state: &State, action: &Action) {
+        let merged = !action.merge.absorbed.is_empty();
+        if merged {
+            for &gone in &action.merge.absorbed {
+                self.retire(gone);
+            }
+            self.file(state, action.merge.survivor);
+        }
+        if self.weighted_count == 0 {
+            return;
+        }
+        match action.outcome {
+            Outcome::Rolled { from, target, .. } => {
+                self.rolls.touch(state, &self.weighted, from, target);
+            }
+            Outcome::Moved { dir } => {
+                let back = crate::model::lattice::DIRS.len() - 1 - dir as usize;
+                for i in 0..self.moved.len() {
+                    let to = state.clusters.site_of(self.moved[i]);
+                    let from = state
+                        .lattice
+                        .neighbour(to, back)
+                        .expect("a translated cell came from a site of the lattice");
+                    self.rolls.touch(state, &self.weighted, from, to);
+                }
+            }
+            _ => {}
+        }
+        if merged {
+            self.rolls.touch_cluster(state, action.merge.survivor);
+        }
+        self.rolls.flush::<P, R>(state, &self.physics);
+    }
+}
+
+/// Whether `sel` files exactly the living clusters that `member` selects and
+/// that have a positive `weight(n)`, each under its size n with that weight,
+/// bit for bit.
+fn check_group<S: Selection>(
+    state: &State,
+    group: &str,
+    sel: &S,
+    member: impl Fn(u32) -> bool,
+    weight: impl Fn(usize) -> f64,
+) -> Result<(), InvariantError> {
+    let c = &state.clusters;
+    let fail = |m: String| Err(InvariantError(m));
+    let wants = |id: u32| member(id) && weight(c.size(id)) > 0.0;
+    let filed = sel.filed();
+    for &(id, key, w) in &filed {
+        if id as usize >= c.id_bound() || !c.is_alive(id) {
+            return fail(format!("{group} cluster {id} is filed but not alive"));
+        }
+        let n = c.size(id);
+        if key != n || !wants(id) {
+            return fail(format!("cluster {id} of size {n} filed as {group} under size {key}"));
+        }
+        if w.to_bits() != weight(n).to_bits() {
+            return fail(format!("{group} size class {n} has rate {w}, recomputed {}", weight(n)));
+        }
+    }
+    let expected = c.alive().iter().filter(|&&id| wants(id)).count();
+    if expected != filed.len() {
+        let missing = c
+            .alive()
+            .iter()
+            .find(|&&id| wants(id) && filed.binary_search_by_key(&id, |e| e.0).is_err());
+        return fail(match missing {
+            Some(id) => format!(
+                "cluster {id} of size {} and positive rate is not filed as {group}",
+                c.size(*id)
+            ),
+            None => format!("{} clusters filed as {group}, {expected} expected", filed.len()),
+        });
+    }
+    Ok(())
+}
+
+impl<P: Physics, S: Selection, C: Clock, R: Rolling> Engine for EventEngine<P, S, C, R> {
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn advance(
+        &mut self,
+        state: &mut State,
+        rng: &mut SimRng,
+        until: f64,
+        on_action: &mut OnAction<'_>,
+    ) -> Reached {
+        loop {
+            let next = match self.next_event {
+                Some(t) => t,
+                None => {
+                    let t = self.time + self.clock.waiting_time(self.total_rate(), rng);
+                    self.next_event = Some(t);
+                    t
+                }
+            };
+            if next > until {
+                self.time = self.time.max(until);
+                return Reached::Target;
+            }
+            self.time = next;
+            self.next_event = None;
+            let Some(action) = self.step(state, rng) else {
+                continue;
+            };
+            if on_action(state, &action) == ControlFlow::Break(()) {
+                return Reached::Stopped;
+            }
+        }
+    }
+
+    /// Compares the incrementally kept groups and weights with `state`:
+    /// every living cluster filed once, in the group of its mode, under its
+    /// current size, with the rate of that size; every cell weight and the
+    /// sum tree recomputed from scratch; then the selections' own links.
+    /// O(n0 + N + id bound).
+    fn check_invariants(&self, state: &State) -> Result<(), InvariantError> {
+        self.check_filing(state)?;
+        self.rolls.check::<P, R>(state, &self.physics)?;
+        self.attempts.check()?;
+        self.movers.check()
+    }
+}

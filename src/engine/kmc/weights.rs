@@ -1,0 +1,414 @@
+//! Rejection-free rolling (docs/model.md M8.1): the rate of every rolling
+//! move of a cluster that rolls without attempts, kept per cell.
+//!
+//! In an attempt of cluster k (n cells) the chosen cell c is uniform among
+//! the n cells, its target s uniform among its k_c empty Moore neighbours,
+//! and the move is accepted with A(c -> s) = min(1, exp(-dE)) and the
+//! connectivity veto V(c, s) (M7). So c -> s happens at rate
+//! p_roll(n) (1/n) (1/k_c) A(c -> s) V(c, s). A cell's weight is the sum over
+//! its targets of that rate without V:
+//!
+//!   w_c = p_roll(n)/n * (1/k_c) sum_s A(c -> s)   ([`Physics::roll_weight`])
+//!
+//! and the engine picks a cell with probability w_c / sum, then its target
+//! with probability A(c -> s) / sum_s A. The veto is non-local: a move the
+//! ring test of M7 proves connected carries its true weight, an undecided
+//! one its weight as an upper bound, and the veto is decided when the move
+//! is picked; a vetoed pick changes nothing. This is thinning of a Poisson
+//! process: the moves picked at rate w are kept with probability V (0 or 1,
+//! a function of the current state), so the kept ones happen at rate w V,
+//! exactly; the waiting time is drawn with the total including the vetoed
+//! moves' weights, and a vetoed pick only spends that time.
+//!
+//! **What a weight reads.** w_c reads the occupancy of c's 8 neighbours and
+//! the energy field (`model::energy`) at c and at its empty neighbours; the
+//! field at x changes when a cell arrives or leaves within the kernel's reach
+//! of x (3 for `rings`, 2 for `shells`). So when a cell leaves or reaches a
+//! site, the weights of the cells within reach + 1 of it may change, and only
+//! those: [`RollWeights::touch`] marks them (any cluster), and
+//! [`RollWeights::flush`] recomputes each marked weight once. A merge
+//! changes n, hence p_roll(n)/n, for every cell of the merged cluster:
+//! [`RollWeights::touch_cluster`].
+//!
+//! **Determinism.** A weight is a pure function of the state (the targets
+//! are summed in direction order, the acceptances come from a table of
+//! `rates::acceptance` at every possible energy difference), and the
+//! [`SumTree`] recomputes its nodes from their children, so the weights and
+//! every pick are the same whether the tree was kept up to date or rebuilt
+//! from a checkpoint.
+//!
+//! Costs: a weight is O(1) (8 neighbours, one table lookup per empty one);
+//! touching a site scans (2 (reach + 1) + 1)^2 sites; a pick is O(log n0).
+
+use super::super::SimRng;
+use super::super::tree::SumTree;
+use crate::model::lattice::{DIRS, NO_SITE};
+use crate::model::energy::EnergyField;
+use crate::model::params::Boundary;
+use crate::model::rates::acceptance;
+use crate::model::rules::Physics;
+use crate::model::state::{InvariantError, State};
+use rand::RngExt;
+
+/// Which clusters roll rejection-free (their cells carry weights) and which
+/// keep attempt-based rolling (M8 allows both; only the speed differs).
+pub trait Rolling: Clone + Copy + std::fmt::Debug + Default + Send + Sync {
+    /// Whether a cluster of `n` cells rolls rejection-free.
+    fn weighted<P: Physics>(physics: &P, n: usize) -> bool;
+}
+
+/// Every cluster rolls by attempts, as the event-driven engine did before
+/// M8.1 (`--engine kmc-attempts`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Attempts;
+
+impl Rolling for Attempts {
+    #[inline]
+    fn weighted<P: Physics>(_: &P, _: usize) -> bool {
+        false
+    }
+}
+
+/// Clusters that cannot translate (n >= n_c) and can roll roll
+/// rejection-free; translating clusters keep attempt-based rolling, so a
+/// translation, which moves every cell of a cluster, costs no weights of its
+/// own (the default, chosen by measurement: see the README's benchmarks).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Immobile;
+
+impl Rolling for Immobile {
+    #[inline]
+    fn weighted<P: Physics>(physics: &P, n: usize) -> bool {
+        physics.p_move(n) == 0.0 && physics.p_roll(n) > 0.0
+    }
+}
+
+/// Every cluster that can roll rolls rejection-free, translating ones too
+/// (their translations then fire from a channel of their own).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct AllRolling;
+
+impl Rolling for AllRolling {
+    #[inline]
+    fn weighted<P: Physics>(physics: &P, n: usize) -> bool {
+        physics.p_roll(n) > 0.0
+    }
+}
+
+/// min(1, exp(-dE)) at every energy difference a roll can have: dE depends
+/// on the state only through the integers d_k of
+/// [`EnergyField::roll_diff`], each within the size of its class. The table
+/// is indexed linearly: d = (d0, d1, d2) sits at sum_k stride_k (d_k +
+/// size_k), so the index of a move splits into a part of the cell's site, a
+/// part of the target's and a part of the direction ([`Self::key`]).
+#[derive(Clone, Debug)]
+struct AcceptanceTable {
+    /// Index strides of the three classes.
+    strides: [i32; 3],
+    /// Index of d = 0.
+    zero: i32,
+    values: Vec<f64>,
+}
+
+impl AcceptanceTable {
+    fn new(energy: &EnergyField) -> AcceptanceTable {
+        let sizes = energy.class_sizes().map(|s| s as i32);
+        let strides = [(2 * sizes[1] + 1) * (2 * sizes[2] + 1), 2 * sizes[2] + 1, 1];
+        let zero = strides[0] * sizes[0] + strides[1] * sizes[1] + sizes[2];
+        let mut values = Vec::new();
+        for d0 in -sizes[0]..=sizes[0] {
+            for d1 in -sizes[1]..=sizes[1] {
+                for d2 in -sizes[2]..=sizes[2] {
+                    values.push(acceptance(energy.de_of([d0, d1, d2])));
+                }
+            }
+        }
+        AcceptanceTable {
+            strides,
+            zero,
+            values,
+        }
+    }
+
+    /// sum_k stride_k v_k.
+    #[inline]
+    fn key(&self, v: [i32; 3]) -> i32 {
+        self.strides[0] * v[0] + self.strides[1] * v[1] + v[2]
+    }
+
+    /// The acceptance of d = cell - target + own, given their keys.
+    #[inline]
+    fn get(&self, cell: i32, target: i32, own: i32) -> f64 {
+        self.values[(self.zero + cell - target + own) as usize]
+    }
+}
+
+/// p_roll(n)/n for a cluster of `n` cells that rolls rejection-free under
+/// `R`, `None` for one that rolls by attempts.
+#[inline]
+fn factor<P: Physics, R: Rolling>(physics: &P, n: usize) -> Option<f64> {
+    R::weighted(physics, n).then(|| physics.p_roll(n) / n as f64)
+}
+
+/// Up to this many changed weights are written leaf by leaf (each with its
+/// own path to the root); larger batches (merges) share their ancestors.
+const SMALL_BATCH: usize = 64;
+
+/// The per-cell weights of rejection-free rolling (see the module docs).
+#[derive(Clone, Debug)]
+pub struct RollWeights {
+    /// Leaf c: the weight w_c of cell c (0 for cells of clusters that roll
+    /// by attempts).
+    tree: SumTree,
+    table: AcceptanceTable,
+    /// For each Moore direction, the table key of the moving cell's own
+    /// contribution to the field at that neighbour (1 in its class).
+    own: [i32; 8],
+    /// How far from a changed site weights may change: reach + 1.
+    radius: i32,
+    /// Marked cells, and the stamp that dedups them.
+    dirty: Vec<u32>,
+    mark: Vec<u32>,
+    stamp: u32,
+    batch: Vec<(usize, f64)>,
+}
+
+impl RollWeights {
+    /// The weights of every cell of `state` under `R`.
+    pub fn build<P: Physics, R: Rolling>(state: &State, physics: &P) -> RollWeights {
+        let energy = &state.energy;
+        let table = AcceptanceTable::new(energy);
+        let own = DIRS.map(|(dx, dy)| {
+            let mut o = [0; 3];
+            if let Some(k) = crate::model::energy::class_of(state.params.neighbourhood, dx, dy) {
+                o[k] = 1;
+            }
+            table.key(o)
+        });
+        let mut w = RollWeights {
+            tree: SumTree::new(0),
+            table,
+            own,
+            radius: energy.reach() + 1,
+            dirty: Vec::new(),
+            mark: vec![0; state.clusters.cells()],
+            stamp: 0,
+            batch: Vec::new(),
+        };
+        let leaves: Vec<f64> = (0..state.clusters.cells() as u32)
+            .map(|c| w.weight::<P, R>(state, physics, c))
+            .collect();
+        debug_assert!(leaves.iter().all(|w| w.is_finite() && *w >= 0.0));
+        w.tree = SumTree::from_weights(&leaves);
+        w
+    }
+
+    /// Sum of all weights.
+    #[inline]
+    pub fn total(&self) -> f64 {
+        self.tree.total()
+    }
+
+    /// The weight of cell `c`, from scratch.
+    fn weight<P: Physics, R: Rolling>(&self, state: &State, physics: &P, c: u32) -> f64 {
+        let clusters = &state.clusters;
+        let n = clusters.size(clusters.cluster_of(c));
+        match factor::<P, R>(physics, n) {
+            Some(f) => self.cell_weight(state, physics, f, c),
+            None => 0.0,
+        }
+    }
+
+    /// The weight of cell `c` of a rejection-free cluster whose factor
+    /// p_roll(n)/n is `factor`.
+    #[inline]
+    fn cell_weight<P: Physics>(&self, state: &State, physics: &P, factor: f64, c: u32) -> f64 {
+        let (empty, sum) = self.acceptances(state, c, |_, _| {});
+        if empty == 0 {
+            return 0.0;
+        }
+        factor * physics.roll_weight(empty, sum)
+    }
+
+    /// The number of empty neighbours of cell `c` and the sum of the
+    /// acceptances of the moves to them, in direction order; `each` sees
+    /// every (target, acceptance).
+    #[inline]
+    fn acceptances(&self, state: &State, c: u32, mut each: impl FnMut(u32, f64)) -> (usize, f64) {
+        let (lattice, clusters, energy) = (&state.lattice, &state.clusters, &state.energy);
+        let a = clusters.site_of(c);
+        let at_cell = self.table.key(energy.counts_at(a).map(i32::from));
+        let mut empty = 0;
+        let mut sum = 0.0;
+        for (d, &s) in lattice.moore_row(a).iter().enumerate() {
+            if s == NO_SITE || clusters.cell_at(s).is_some() {
+                continue;
+            }
+            let at_target = self.table.key(energy.counts_at(s).map(i32::from));
+            let acc = self.table.get(at_cell, at_target, self.own[d]);
+            empty += 1;
+            sum += acc;
+            each(s, acc);
+        }
+        (empty, sum)
+    }
+
+    /// Picks a rolling move at cumulative weight `u` (0 <= u < total): the
+    /// cell by its weight, then its target by acceptance (one more draw).
+    pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<(u32, u32)> {
+        let c = self.tree.find(u)? as u32;
+        let mut targets = [(0u32, 0.0f64); 8];
+        let mut k = 0;
+        let (_, sum) = self.acceptances(state, c, |s, acc| {
+            targets[k] = (s, acc);
+            k += 1;
+        });
+        let mut v = rng.random::<f64>() * sum;
+        let targets = &targets[..k];
+        // Rounding can leave v just past the last acceptance: the last
+        // target with a positive acceptance takes it.
+        let chosen = targets
+            .iter()
+            .find(|&&(_, acc)| {
+                let hit = v < acc;
+                v -= acc;
+                hit
+            })
+            .or_else(|| targets.iter().rev().find(|&&(_, acc)| acc > 0.0))?;
+        Some((c, chosen.0))
+    }
+
+    /// Marks every cell of a rejection-free cluster (`weighted[id]`) within
+    /// reach + 1 of site `a` or of site `b` (the sites a cell just left and
+    /// reached; `a == b` for one site), scanning the union of the two
+    /// windows once.
+    pub fn touch(&mut self, state: &State, weighted: &[bool], a: u32, b: u32) {
+        let (lattice, clusters) = (&state.lattice, &state.clusters);
+        let l = lattice.side() as i32;
+        let r = self.radius;
+        let ((ax, ay), (bx, by)) = (lattice.xy(a), lattice.xy(b));
+        // Displacement of b from a, minimal image (the sites are neighbours
+        // or equal, so |d| <= 1 across a periodic seam too).
+        let (dx, dy) = lattice.delta(a, b);
+        let (x_lo, x_hi) = (ax + dx.min(0) - r, ax + dx.max(0) + r);
+        let (y_lo, y_hi) = (ay + dy.min(0) - r, ay + dy.max(0) + r);
+        debug_assert!((bx - ax - dx) % l == 0 && (by - ay - dy) % l == 0);
+        let periodic = lattice.boundary() == Boundary::Periodic;
+        // On a lattice narrower than the window, the window wraps onto
+        // itself: cells are then met twice, and marked once.
+        let wrap = |v: i32| -> Option<i32> {
+            if periodic {
+                Some(v.rem_euclid(l))
+            } else {
+                (0..l).contains(&v).then_some(v)
+            }
+        };
+        let mut columns = [0i32; 16];
+        let mut nc = 0;
+        for x in x_lo..=x_hi {
+            if let Some(x) = wrap(x) {
+                columns[nc] = x;
+                nc += 1;
+            }
+        }
+        for y in y_lo..=y_hi {
+            let Some(y) = wrap(y) else { continue };
+            let row = y * l;
+            for &x in &columns[..nc] {
+                if let Some(c) = clusters.cell_at((row + x) as u32)
+                    && weighted[clusters.cluster_of(c) as usize]
+                {
+                    self.mark_cell(c);
+                }
+            }
+        }
+    }
+
+    /// Marks every cell of cluster `id` (its size changed).
+    pub fn touch_cluster(&mut self, state: &State, id: u32) {
+        for &c in state.clusters.members(id) {
+            self.mark_cell(c);
+        }
+    }
+
+    #[inline]
+    fn mark_cell(&mut self, c: u32) {
+        if self.mark[c as usize] != self.stamp.wrapping_add(1) {
+            self.mark[c as usize] = self.stamp.wrapping_add(1);
+            self.dirty.push(c);
+        }
+    }
+
+    /// Recomputes every marked weight and updates the tree.
+    pub fn flush<P: Physics, R: Rolling>(&mut self, state: &State, physics: &P) {
+        if self.dirty.is_empty() {
+            return;
+        }
+        let mut batch = std::mem::take(&mut self.batch);
+        batch.clear();
+        // Marked cells come mostly from one or two clusters: the factor of
+        // the last one is kept.
+        let mut last: Option<(u32, Option<f64>)> = None;
+        for i in 0..self.dirty.len() {
+            let c = self.dirty[i];
+            let id = state.clusters.cluster_of(c);
+            let f = match last {
+                Some((last_id, f)) if last_id == id => f,
+                _ => {
+                    let f = factor::<P, R>(physics, state.clusters.size(id));
+                    last = Some((id, f));
+                    f
+                }
+            };
+            let w = f.map_or(0.0, |f| self.cell_weight(state, physics, f, c));
+            if w.to_bits() != self.tree.get(c as usize).to_bits() {
+                batch.push((c as usize, w));
+            }
+        }
+        if batch.len() <= SMALL_BATCH {
+            for &(i, w) in &batch {
+                self.tree.set(i, w);
+            }
+            batch.clear();
+        } else {
+            self.tree.set_many(batch.drain(..));
+        }
+        self.batch = batch;
+        self.dirty.clear();
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == u32::MAX {
+            self.mark.fill(0);
+            self.stamp = 0;
+        }
+    }
+
+    /// Every weight against a recomputation from scratch, bit for bit, and
+    /// the tree's sums.
+    pub fn check<P: Physics, R: Rolling>(
+        &self,
+        state: &State,
+        physics: &P,
+    ) -> Result<(), InvariantError> {
+        for c in 0..state.clusters.cells() as u32 {
+            let fresh = self.weight::<P, R>(state, physics, c);
+            let kept = self.tree.get(c as usize);
+            if fresh.to_bits() != kept.to_bits() {
+                return Err(InvariantError(format!(
+                    "rolling weight of cell {c} is {kept}, recomputed {fresh}"
+                )));
+            }
+        }
+        if let Some(node) = self.tree.first_stale_node() {
+            return Err(InvariantError(format!(
+                "sum tree node {node} differs from the sum of its children"
+            )));
+        }
+        if !self.dirty.is_empty() {
+            return Err(InvariantError(format!(
+                "{} marked weights not recomputed",
+                self.dirty.len()
+            )));
+        }
+        Ok(())
+    }
+}
