@@ -71,9 +71,12 @@ impl SumTree {
     pub fn set(&mut self, i: usize, w: f64) {
         let mut n = self.leaves + i;
         self.nodes[n] = w;
+        // Floating-point addition is commutative, so node + sibling is the
+        // parent's left + right, bit for bit.
         while n > 1 {
+            let sum = self.nodes[n] + self.nodes[n ^ 1];
             n /= 2;
-            self.nodes[n] = self.nodes[2 * n] + self.nodes[2 * n + 1];
+            self.nodes[n] = sum;
         }
     }
 

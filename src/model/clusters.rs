@@ -247,6 +247,12 @@ impl Clusters {
         }
     }
 
+    /// The cell at every site, by site ([`NONE`] where empty).
+    #[inline]
+    pub fn site_cells(&self) -> &[u32] {
+        &self.site_cell
+    }
+
     /// All cell sites, by cell id.
     pub fn cell_sites(&self) -> &[u32] {
         &self.cell_site

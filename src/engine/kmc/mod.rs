@@ -269,37 +269,58 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         perform(state, &self.physics, id, None, decision, rng)
     }
 
-    /// Brings the groups and the weights up to date after `action`.
+    /// Brings the groups and the weights up to date after `action`: the
+    /// sites of rejection-free cells, then every weight within reach + 1 of
+    /// a site that changed, and every weight of a merged cluster.
     fn after(&mut self, state: &State, action: &Action) {
         let merged = !action.merge.absorbed.is_empty();
+        let was_weighted = self.weighted[action.cluster as usize];
         if merged {
             for &gone in &action.merge.absorbed {
                 self.retire(gone);
             }
             self.file(state, action.merge.survivor);
         }
-        if self.weighted_count == 0 {
+        if self.weighted_count == 0 && !was_weighted {
             return;
         }
         match action.outcome {
             Outcome::Rolled { from, target, .. } => {
-                self.rolls.touch(state, &self.weighted, from, target);
+                if was_weighted {
+                    self.rolls.leave(from);
+                    self.rolls.reach(target);
+                }
+                self.rolls.touch(state, from, target);
             }
             Outcome::Moved { dir } => {
                 let back = crate::model::lattice::DIRS.len() - 1 - dir as usize;
-                for i in 0..self.moved.len() {
-                    let to = state.clusters.site_of(self.moved[i]);
-                    let from = state
+                let from = |to: u32| {
+                    state
                         .lattice
                         .neighbour(to, back)
-                        .expect("a translated cell came from a site of the lattice");
-                    self.rolls.touch(state, &self.weighted, from, to);
+                        .expect("a translated cell came from a site of the lattice")
+                };
+                if was_weighted {
+                    // Every old site is left before any new one is taken:
+                    // a cell may move onto the old site of another.
+                    for &c in &self.moved {
+                        self.rolls.leave(from(state.clusters.site_of(c)));
+                    }
+                    for &c in &self.moved {
+                        self.rolls.reach(state.clusters.site_of(c));
+                    }
+                }
+                for i in 0..self.moved.len() {
+                    let to = state.clusters.site_of(self.moved[i]);
+                    self.rolls.touch(state, from(to), to);
                 }
             }
             _ => {}
         }
         if merged {
-            self.rolls.touch_cluster(state, action.merge.survivor);
+            let survivor = action.merge.survivor;
+            self.rolls
+                .refile_cluster(state, survivor, self.weighted[survivor as usize]);
         }
         self.rolls.flush::<P, R>(state, &self.physics);
     }

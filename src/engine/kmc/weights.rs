@@ -42,6 +42,7 @@
 
 use super::super::SimRng;
 use super::super::tree::SumTree;
+use crate::model::clusters::NONE;
 use crate::model::lattice::{DIRS, NO_SITE};
 use crate::model::energy::EnergyField;
 use crate::model::params::Boundary;
@@ -143,6 +144,68 @@ impl AcceptanceTable {
     }
 }
 
+/// One bit per site, rows padded to whole 64-bit words.
+#[derive(Clone, Debug)]
+struct SiteBits {
+    side: usize,
+    words_per_row: usize,
+    words: Vec<u64>,
+}
+
+impl SiteBits {
+    fn new(side: usize) -> SiteBits {
+        let words_per_row = side.div_ceil(64);
+        SiteBits {
+            side,
+            words_per_row,
+            words: vec![0; words_per_row * side],
+        }
+    }
+
+    #[inline]
+    fn index(&self, s: u32) -> (usize, u64) {
+        let (y, x) = (s as usize / self.side, s as usize % self.side);
+        (y * self.words_per_row + x / 64, 1 << (x % 64))
+    }
+
+    #[inline]
+    fn set(&mut self, s: u32, on: bool) {
+        let (w, bit) = self.index(s);
+        if on {
+            self.words[w] |= bit;
+        } else {
+            self.words[w] &= !bit;
+        }
+    }
+
+    #[inline]
+    fn get(&self, s: u32) -> bool {
+        let (w, bit) = self.index(s);
+        self.words[w] & bit != 0
+    }
+
+    /// Calls `f(site)` for every set bit of row `y` in columns `lo..=hi`.
+    #[inline]
+    fn for_each_in_row(&self, y: usize, lo: i32, hi: i32, mut f: impl FnMut(u32)) {
+        if lo > hi {
+            return;
+        }
+        let (lo, hi) = (lo as usize, hi as usize);
+        let row = y * self.words_per_row;
+        for w in lo / 64..=hi / 64 {
+            let mut bits = self.words[row + w];
+            let first = (w * 64).max(lo) - w * 64;
+            let last = (w * 64 + 63).min(hi) - w * 64;
+            bits &= (!0u64 << first) & (!0u64 >> (63 - last));
+            while bits != 0 {
+                let x = w * 64 + bits.trailing_zeros() as usize;
+                f((y * self.side + x) as u32);
+                bits &= bits - 1;
+            }
+        }
+    }
+}
+
 /// p_roll(n)/n for a cluster of `n` cells that rolls rejection-free under
 /// `R`, `None` for one that rolls by attempts.
 #[inline]
@@ -166,6 +229,8 @@ pub struct RollWeights {
     own: [i32; 8],
     /// How far from a changed site weights may change: reach + 1.
     radius: i32,
+    /// The sites of the cells of rejection-free clusters.
+    sites: SiteBits,
     /// Marked cells, and the stamp that dedups them.
     dirty: Vec<u32>,
     mark: Vec<u32>,
@@ -190,6 +255,7 @@ impl RollWeights {
             table,
             own,
             radius: energy.reach() + 1,
+            sites: SiteBits::new(state.lattice.side()),
             dirty: Vec::new(),
             mark: vec![0; state.clusters.cells()],
             stamp: 0,
@@ -200,6 +266,13 @@ impl RollWeights {
             .collect();
         debug_assert!(leaves.iter().all(|w| w.is_finite() && *w >= 0.0));
         w.tree = SumTree::from_weights(&leaves);
+        for &id in state.clusters.alive() {
+            if R::weighted(physics, state.clusters.size(id)) {
+                for &c in state.clusters.members(id) {
+                    w.sites.set(state.clusters.site_of(c), true);
+                }
+            }
+        }
         w
     }
 
@@ -236,15 +309,21 @@ impl RollWeights {
     #[inline]
     fn acceptances(&self, state: &State, c: u32, mut each: impl FnMut(u32, f64)) -> (usize, f64) {
         let (lattice, clusters, energy) = (&state.lattice, &state.clusters, &state.energy);
+        let (cells, counts) = (clusters.site_cells(), energy.counts());
         let a = clusters.site_of(c);
-        let at_cell = self.table.key(energy.counts_at(a).map(i32::from));
+        let at_cell = self.table.key(counts[a as usize].map(i32::from));
+        let ring: &[u32; 8] = lattice
+            .moore_row(a)
+            .try_into()
+            .expect("a Moore row has 8 sites");
         let mut empty = 0;
         let mut sum = 0.0;
-        for (d, &s) in lattice.moore_row(a).iter().enumerate() {
-            if s == NO_SITE || clusters.cell_at(s).is_some() {
+        for d in 0..8 {
+            let s = ring[d];
+            if s == NO_SITE || cells[s as usize] != NONE {
                 continue;
             }
-            let at_target = self.table.key(energy.counts_at(s).map(i32::from));
+            let at_target = self.table.key(counts[s as usize].map(i32::from));
             let acc = self.table.get(at_cell, at_target, self.own[d]);
             empty += 1;
             sum += acc;
@@ -278,55 +357,102 @@ impl RollWeights {
         Some((c, chosen.0))
     }
 
-    /// Marks every cell of a rejection-free cluster (`weighted[id]`) within
-    /// reach + 1 of site `a` or of site `b` (the sites a cell just left and
-    /// reached; `a == b` for one site), scanning the union of the two
-    /// windows once.
-    pub fn touch(&mut self, state: &State, weighted: &[bool], a: u32, b: u32) {
-        let (lattice, clusters) = (&state.lattice, &state.clusters);
-        let l = lattice.side() as i32;
+    /// The window of sites within reach + 1 of site `a` or of site `b`
+    /// (neighbours or equal): its corners, unwrapped, as (x_lo, x_hi, y_lo,
+    /// y_hi).
+    fn window(&self, lattice: &crate::model::lattice::Lattice, a: u32, b: u32) -> [i32; 4] {
         let r = self.radius;
-        let ((ax, ay), (bx, by)) = (lattice.xy(a), lattice.xy(b));
-        // Displacement of b from a, minimal image (the sites are neighbours
-        // or equal, so |d| <= 1 across a periodic seam too).
+        let (ax, ay) = lattice.xy(a);
+        // Displacement of b from a, minimal image (|d| <= 1 across a
+        // periodic seam too).
         let (dx, dy) = lattice.delta(a, b);
-        let (x_lo, x_hi) = (ax + dx.min(0) - r, ax + dx.max(0) + r);
-        let (y_lo, y_hi) = (ay + dy.min(0) - r, ay + dy.max(0) + r);
-        debug_assert!((bx - ax - dx) % l == 0 && (by - ay - dy) % l == 0);
-        let periodic = lattice.boundary() == Boundary::Periodic;
-        // On a lattice narrower than the window, the window wraps onto
-        // itself: cells are then met twice, and marked once.
-        let wrap = |v: i32| -> Option<i32> {
-            if periodic {
-                Some(v.rem_euclid(l))
-            } else {
-                (0..l).contains(&v).then_some(v)
-            }
-        };
-        let mut columns = [0i32; 16];
-        let mut nc = 0;
-        for x in x_lo..=x_hi {
-            if let Some(x) = wrap(x) {
-                columns[nc] = x;
-                nc += 1;
-            }
-        }
-        for y in y_lo..=y_hi {
-            let Some(y) = wrap(y) else { continue };
-            let row = y * l;
-            for &x in &columns[..nc] {
-                if let Some(c) = clusters.cell_at((row + x) as u32)
-                    && weighted[clusters.cluster_of(c) as usize]
-                {
-                    self.mark_cell(c);
-                }
-            }
-        }
+        [
+            ax + dx.min(0) - r,
+            ax + dx.max(0) + r,
+            ay + dy.min(0) - r,
+            ay + dy.max(0) + r,
+        ]
     }
 
-    /// Marks every cell of cluster `id` (its size changed).
-    pub fn touch_cluster(&mut self, state: &State, id: u32) {
+    /// Marks every cell of a rejection-free cluster within reach + 1 of site
+    /// `a` or of site `b` (the sites a cell just left and reached, or `a ==
+    /// b`), for [`RollWeights::flush`]. Those cells are found in the bitmap
+    /// of their sites, a word per 64 sites of a row, so empty sites and
+    /// cells of attempt-rolling clusters cost nothing.
+    pub fn touch(&mut self, state: &State, a: u32, b: u32) {
+        let lattice = &state.lattice;
+        let [x_lo, x_hi, y_lo, y_hi] = self.window(lattice, a, b);
+        let l = lattice.side() as i32;
+        let periodic = lattice.boundary() == Boundary::Periodic;
+        // The window's columns as at most two ranges of 0..L; on a lattice
+        // narrower than the window, the whole row (each cell once).
+        let mut ranges = [(0, -1); 2];
+        if x_hi - x_lo + 1 >= l {
+            ranges[0] = (0, l - 1);
+        } else if periodic {
+            let (lo, hi) = (x_lo.rem_euclid(l), x_hi.rem_euclid(l));
+            if lo <= hi {
+                ranges[0] = (lo, hi);
+            } else {
+                ranges = [(lo, l - 1), (0, hi)];
+            }
+        } else {
+            ranges[0] = (x_lo.max(0), x_hi.min(l - 1));
+        }
+        let rows = if y_hi - y_lo + 1 >= l {
+            (0, l - 1)
+        } else {
+            (y_lo, y_hi)
+        };
+        let cells = state.clusters.site_cells();
+        let mut dirty = std::mem::take(&mut self.dirty);
+        for y in rows.0..=rows.1 {
+            // |y| < 2 L: one correction wraps it.
+            let y = if y < 0 {
+                if !periodic {
+                    continue;
+                }
+                y + l
+            } else if y >= l {
+                if !periodic {
+                    continue;
+                }
+                y - l
+            } else {
+                y
+            };
+            for &(lo, hi) in &ranges {
+                self.sites.for_each_in_row(y as usize, lo, hi, |s| {
+                    let c = cells[s as usize];
+                    let m = &mut self.mark[c as usize];
+                    if *m != self.stamp.wrapping_add(1) {
+                        *m = self.stamp.wrapping_add(1);
+                        dirty.push(c);
+                    }
+                });
+            }
+        }
+        self.dirty = dirty;
+    }
+
+    /// Records that a cell of a rejection-free cluster left site `s`.
+    #[inline]
+    pub fn leave(&mut self, s: u32) {
+        self.sites.set(s, false);
+    }
+
+    /// Records that a cell of a rejection-free cluster reached site `s`.
+    #[inline]
+    pub fn reach(&mut self, s: u32) {
+        self.sites.set(s, true);
+    }
+
+    /// Records the sites of every cell of cluster `id`, which rolls
+    /// rejection-free when `weighted`, and marks all of them (its size or
+    /// mode changed).
+    pub fn refile_cluster(&mut self, state: &State, id: u32, weighted: bool) {
         for &c in state.clusters.members(id) {
+            self.sites.set(state.clusters.site_of(c), weighted);
             self.mark_cell(c);
         }
     }
@@ -395,6 +521,18 @@ impl RollWeights {
             if fresh.to_bits() != kept.to_bits() {
                 return Err(InvariantError(format!(
                     "rolling weight of cell {c} is {kept}, recomputed {fresh}"
+                )));
+            }
+        }
+        let c = &state.clusters;
+        for s in 0..state.lattice.sites() as u32 {
+            let want = c
+                .cell_at(s)
+                .is_some_and(|cell| R::weighted(physics, c.size(c.cluster_of(cell))));
+            if self.sites.get(s) != want {
+                return Err(InvariantError(format!(
+                    "site {s} is {}marked as a rejection-free cell's site",
+                    if want { "not " } else { "" }
                 )));
             }
         }
