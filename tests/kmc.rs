@@ -20,9 +20,12 @@ use cellagg::model::rules::{Model, Physics};
 use cellagg::model::state::State;
 use cellagg::run::driver::{self, RunEnd, RunOptions};
 use cellagg::validate::controls::{FixedWaitingTime, SizeBiasedPick};
-use cellagg::validate::stats::{MIN_EXPECTED, Summary, chi2_homogeneity, ks_one_sample};
+use cellagg::validate::stats::{MIN_EXPECTED, Summary, chi2_homogeneity};
 use proptest::prelude::*;
 use rand::SeedableRng;
+use statrs::distribution::Exp;
+use statrs::stats_tests::NaNPolicy;
+use statrs::stats_tests::ks_test::{KSOneSampleAlternativeMethod, ks_onesample};
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::sync::mpsc;
@@ -135,7 +138,8 @@ fn first_event_time<C: Clock>(state: &State, clock: &C, rng: &mut SimRng) -> f64
     kmc.next_event().expect("the waiting time was drawn")
 }
 
-/// KS p-value of `draws` first-event times against Exp(R), R the total rate.
+/// KS p-value of `draws` first-event times against Exp(R), R the total rate
+/// (`statrs`'s one-sample test, Kolmogorov limit law).
 fn waiting_time_p<C: Clock>(state: &State, clock: C, seed: u64, draws: usize) -> f64 {
     let r = Kmc::new(state, 0.0).total_rate();
     assert!(r > 0.0);
@@ -143,9 +147,15 @@ fn waiting_time_p<C: Clock>(state: &State, clock: C, seed: u64, draws: usize) ->
     let times: Vec<f64> = (0..draws)
         .map(|_| first_event_time(state, &clock, &mut rng))
         .collect();
-    ks_one_sample(&times, |t| 1.0 - (-r * t).exp())
-        .expect("valid sample")
-        .p_value
+    let law = Exp::new(r).expect("a positive rate");
+    let (_, p) = ks_onesample(
+        times,
+        &law,
+        KSOneSampleAlternativeMethod::TwoSidedAsymptotic,
+        NaNPolicy::Error,
+    )
+    .expect("a non-empty sample without NaN");
+    p
 }
 
 #[test]

@@ -1,4 +1,7 @@
-//! PNG files of 8-bit RGB pixels (the png crate).
+//! PNG files of 8-bit RGB pixels (the png crate): written as RGB, or
+//! quantised to a fixed 256-colour palette and written indexed (about a third
+//! of the size for figures of flat colours and antialiased text). Cost: one
+//! pass over the pixels plus the encoder's deflate.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -15,6 +18,54 @@ pub fn encode_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), png
     writer.finish()
 }
 
+/// The fixed palette of [`encode_indexed_png`]: a 6 x 6 x 6 colour cube
+/// (levels 0, 51, ..., 255) then [`GREYS`] evenly spaced grey levels.
+const GREYS: u32 = 40;
+
+/// Palette index of one RGB pixel: the nearest grey level when the channels
+/// are within 12 of each other (antialiased text and grid lines), else the
+/// nearest colour of the cube.
+fn palette_index(r: u32, g: u32, b: u32) -> u8 {
+    if r.max(g).max(b) - r.min(g).min(b) < 12 {
+        let grey = (r + g + b) / 3;
+        (216 + (grey * (GREYS - 1) + 127) / 255) as u8
+    } else {
+        let q = |c: u32| (c * 5 + 127) / 255;
+        (36 * q(r) + 6 * q(g) + q(b)) as u8
+    }
+}
+
+/// Writes 8-bit RGB pixels (`w * h * 3` bytes, rows top to bottom) as an
+/// 8-bit indexed PNG with a fixed palette (a 6 x 6 x 6 colour cube and 40
+/// grey levels; near-grey pixels map to the nearest grey, the others to the
+/// nearest cube colour), at the encoder's highest compression.
+pub fn encode_indexed_png(
+    path: &Path,
+    w: u32,
+    h: u32,
+    rgb: &[u8],
+) -> Result<(), png::EncodingError> {
+    let mut palette = Vec::with_capacity(3 * 256);
+    for i in 0..216u32 {
+        palette.extend([(i / 36) * 51, (i / 6 % 6) * 51, (i % 6) * 51].map(|c| c as u8));
+    }
+    for k in 0..GREYS {
+        palette.extend([(k * 255 / (GREYS - 1)) as u8; 3]);
+    }
+    let index: Vec<u8> = rgb
+        .chunks_exact(3)
+        .map(|p| palette_index(p[0].into(), p[1].into(), p[2].into()))
+        .collect();
+    let mut encoder = png::Encoder::new(BufWriter::new(File::create(path)?), w, h);
+    encoder.set_color(png::ColorType::Indexed);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_palette(palette);
+    encoder.set_compression(png::Compression::High);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(&index)?;
+    writer.finish()
+}
+
 /// Decodes an 8-bit RGB PNG written by this module (for tests).
 #[cfg(test)]
 pub(crate) fn decode_rgb_png(path: &Path) -> (u32, u32, Vec<u8>) {
@@ -26,4 +77,38 @@ pub(crate) fn decode_rgb_png(path: &Path) -> (u32, u32, Vec<u8>) {
     assert_eq!(info.bit_depth, png::BitDepth::Eight);
     buf.truncate(info.buffer_size());
     (info.width, info.height, buf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Indexed PNGs decode to the nearest palette colour: greys to greys,
+    /// colours to the cube.
+    #[test]
+    fn indexed_png_keeps_greys_and_rounds_colours_to_the_cube() {
+        let pixels: [[u8; 3]; 4] = [[255, 255, 255], [0, 0, 0], [128, 130, 126], [31, 119, 180]];
+        let rgb: Vec<u8> = pixels.iter().flatten().copied().collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.png");
+        encode_indexed_png(&path, 2, 2, &rgb).unwrap();
+        let file = std::io::BufReader::new(File::open(&path).unwrap());
+        let mut decoder = png::Decoder::new(file);
+        decoder.set_transformations(png::Transformations::EXPAND);
+        let mut reader = decoder.read_info().unwrap();
+        assert_eq!(reader.info().color_type, png::ColorType::Indexed);
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        let out: Vec<[u8; 3]> = buf[..12]
+            .chunks_exact(3)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect();
+        assert_eq!(out[0], [255; 3]);
+        assert_eq!(out[1], [0; 3]);
+        // Grey level 20 of 39: 20 * 255 / 39 = 130.
+        assert_eq!(out[2], [130; 3]);
+        // tab10 blue (31, 119, 180) -> cube levels (1, 2, 4) * 51.
+        assert_eq!(out[3], [51, 102, 204]);
+    }
 }

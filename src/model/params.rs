@@ -9,8 +9,9 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Meaning of "1st/2nd/3rd neighbours" in the energy (MODEL.md M3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Neighbourhood {
     /// Chebyshev distance 1, 2, 3 (8, 16, 24 sites).
     Rings,
@@ -19,8 +20,9 @@ pub enum Neighbourhood {
 }
 
 /// Lattice edges (MODEL.md M1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Boundary {
     /// A torus.
     Periodic,
@@ -39,8 +41,9 @@ pub enum Deposition {
 }
 
 /// Visiting order inside a sweep (MODEL.md M5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Order {
     /// Cells in random order; a cluster acts at its first examined cell.
     Cells,

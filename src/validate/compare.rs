@@ -13,12 +13,9 @@
 //!   Kolmogorov-Smirnov p-value is reported beside it but not counted;
 //! - `size_distribution`: chi-square homogeneity of the pooled cluster-size
 //!   distributions at the distribution times, sizes pooled left to right to
-//!   expected counts >= 5 ([`crate::validate::stats::chi2_homogeneity`]). Clusters of
-//!   one replica are not independent draws (their sizes sum to n0), so the
-//!   statistic is divided by the Rao-Scott first-order design effect
-//!   (the mean, over bins, of the ratio of the between-replica variance of
-//!   each bin's proportion to its multinomial variance, weighted by 1 - p),
-//!   floored at 1;
+//!   expected counts >= 5. Clusters of one replica are not independent draws
+//!   (their sizes sum to n0), so the statistic is divided by the Rao-Scott
+//!   first-order design effect ([`stats::rao_scott_homogeneity`]);
 //! - `event_mean`, `event_distribution`: Welch and Anderson-Darling of
 //!   [`super::EVENT_OBSERVABLES`] at fixed numbers of accepted actions
 //!   (moves + rolls), only at thresholds that every replica of both
@@ -37,19 +34,39 @@
 //! p-values of a comparison form one Holm family at the level given; the
 //! comparison passes when none is rejected.
 
-use super::{
-    Agreement, BOUND_FROM, CLOCK_OBSERVABLES, CUMULATIVE, Case, Control, DIST_OBSERVABLES,
-    EVENT_OBSERVABLES, Ensemble, MEAN_OBSERVABLES, MIN_VALUES, bound_of,
+use super::controls::Control;
+use super::ensemble::Ensemble;
+use super::observables::{
+    CLOCK_OBSERVABLES, CUMULATIVE, DIST_OBSERVABLES, EVENT_OBSERVABLES, MEAN_OBSERVABLES, bound_of,
 };
-use crate::validate::stats::{self, MIN_EXPECTED, Summary};
+use super::stats::{self, MIN_EXPECTED, Summary};
+use super::suite::{Agreement, BOUND_FROM, Case};
+use crate::observe::series::Column;
 use indexmap::IndexMap;
 use serde::Serialize;
-use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
+use statrs::distribution::{ContinuousCDF, Normal};
 use std::collections::BTreeMap;
+use strum::VariantArray;
 
-/// Kind of a test.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+/// Fewest non-NaN replica values (in each ensemble) for a test to be made.
+pub const MIN_VALUES: usize = 10;
+
+/// Kind of a test, in report order ([`TestKind::VARIANTS`]).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
 pub enum TestKind {
     /// Welch on means at a time.
     Mean,
@@ -65,27 +82,10 @@ pub enum TestKind {
     Bound,
 }
 
-/// Every kind, in report order.
-pub const TEST_KINDS: [TestKind; 6] = [
-    TestKind::Mean,
-    TestKind::Distribution,
-    TestKind::SizeDistribution,
-    TestKind::EventMean,
-    TestKind::EventDistribution,
-    TestKind::Bound,
-];
-
 impl TestKind {
-    /// Name used in reports.
-    pub fn name(&self) -> &'static str {
-        match self {
-            TestKind::Mean => "mean",
-            TestKind::Distribution => "distribution",
-            TestKind::SizeDistribution => "size_distribution",
-            TestKind::EventMean => "event_mean",
-            TestKind::EventDistribution => "event_distribution",
-            TestKind::Bound => "bound",
-        }
+    /// Name used in reports (the serde name).
+    pub fn name(self) -> &'static str {
+        self.into()
     }
 
     /// Whether the test is at an accepted-action count rather than a time.
@@ -95,12 +95,12 @@ impl TestKind {
 }
 
 /// One test and its outcome.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug)]
 pub struct Test {
     /// Kind.
     pub kind: TestKind,
     /// Observable (a column name, or `cluster_size`).
-    pub observable: String,
+    pub observable: &'static str,
     /// Sample time in sweeps, or accepted actions for `event_*` tests.
     pub at: u64,
     /// Reference mean and its standard error.
@@ -147,8 +147,21 @@ pub struct Count {
 /// (x, reference mean, reference se, candidate mean, candidate se).
 pub type Band = Vec<(f64, f64, f64, f64, f64)>;
 
+/// The largest |relative difference of means| of a comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MaxRelDiff {
+    /// Column name.
+    pub observable: &'static str,
+    /// Sample time.
+    pub t: u64,
+    /// Relative difference of means, candidate minus reference.
+    pub rel_diff: f64,
+    /// Its standard error.
+    pub se: f64,
+}
+
 /// One comparison: its tests, outcome and the data for its figures.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug)]
 pub struct Comparison {
     /// `<case>: <candidate> vs <reference>`.
     pub name: String,
@@ -174,12 +187,11 @@ pub struct Comparison {
     pub n_tests: usize,
     /// Number rejected.
     pub n_rejected: usize,
-    /// Tests rejected by kind (name -> (rejected, total)).
-    pub by_kind: BTreeMap<String, Count>,
+    /// Tests rejected out of tests made, by kind.
+    pub by_kind: BTreeMap<TestKind, Count>,
     /// Largest |relative difference of means| at t >= [`BOUND_FROM`] over
-    /// all observables: (observable, t, relative difference, its standard
-    /// error).
-    pub max_rel_diff: Option<(String, u64, f64, f64)>,
+    /// all observables.
+    pub max_rel_diff: Option<MaxRelDiff>,
     /// Smallest Holm-adjusted p-value.
     pub min_p_holm: f64,
     /// Skipped tests and other notes.
@@ -189,11 +201,26 @@ pub struct Comparison {
     /// All tests.
     pub tests: Vec<Test>,
     /// Means against time per observable (figures).
-    #[serde(skip)]
-    pub series: IndexMap<String, Band>,
+    pub series: IndexMap<Column, Band>,
     /// Means against accepted actions per observable (figures).
-    #[serde(skip)]
-    pub event_series: IndexMap<String, Band>,
+    pub event_series: IndexMap<Column, Band>,
+}
+
+/// One comparison of a control, in its [`ControlSummary`].
+#[derive(Clone, Debug, Serialize)]
+pub struct ControlCase {
+    /// Comparison name.
+    pub name: String,
+    /// Whether the comparison rejected the control.
+    pub rejected: bool,
+    /// Tests rejected.
+    pub tests_rejected: usize,
+    /// Tests made.
+    pub tests: usize,
+    /// Smallest Holm-adjusted p-value.
+    pub min_p_holm: f64,
+    /// The most significant test in words.
+    pub most_significant: String,
 }
 
 /// Summary of one control over its comparisons.
@@ -213,11 +240,10 @@ pub struct ControlSummary {
     pub comparisons: usize,
     /// Fraction of its comparisons that rejected it.
     pub fraction_comparisons_flagged: f64,
-    /// Fraction of tests rejected by kind (name -> (rejected, total)).
-    pub by_kind: BTreeMap<String, Count>,
-    /// Per comparison: (name, rejected, tests rejected, tests, smallest
-    /// Holm p, most significant test in words).
-    pub cases: Vec<(String, bool, usize, usize, f64, String)>,
+    /// Tests rejected out of tests made, by kind.
+    pub by_kind: BTreeMap<TestKind, Count>,
+    /// Its comparisons.
+    pub cases: Vec<ControlCase>,
 }
 
 impl ControlSummary {
@@ -225,10 +251,10 @@ impl ControlSummary {
     pub fn of(control: Control, comps: &[&Comparison]) -> ControlSummary {
         let n_tests: usize = comps.iter().map(|c| c.n_tests).sum();
         let n_rej: usize = comps.iter().map(|c| c.n_rejected).sum();
-        let mut by_kind: BTreeMap<String, Count> = BTreeMap::new();
+        let mut by_kind: BTreeMap<TestKind, Count> = BTreeMap::new();
         for c in comps {
             for (k, n) in &c.by_kind {
-                let e = by_kind.entry(k.clone()).or_default();
+                let e = by_kind.entry(*k).or_default();
                 e.rejected += n.rejected;
                 e.tests += n.tests;
             }
@@ -249,15 +275,13 @@ impl ControlSummary {
             by_kind,
             cases: comps
                 .iter()
-                .map(|c| {
-                    (
-                        c.name.clone(),
-                        !c.pass,
-                        c.n_rejected,
-                        c.n_tests,
-                        c.min_p_holm,
-                        c.most_significant(),
-                    )
+                .map(|c| ControlCase {
+                    name: c.name.clone(),
+                    rejected: !c.pass,
+                    tests_rejected: c.n_rejected,
+                    tests: c.n_tests,
+                    min_p_holm: c.min_p_holm,
+                    most_significant: c.most_significant(),
                 })
                 .collect(),
         }
@@ -265,6 +289,25 @@ impl ControlSummary {
 }
 
 impl Comparison {
+    /// The largest |relative difference of means| of `column` at
+    /// t >= [`BOUND_FROM`], as (t, relative difference, its standard error).
+    pub fn largest_rel_diff(&self, column: Column) -> Option<(f64, f64, f64)> {
+        self.series
+            .get(&column)?
+            .iter()
+            .filter(|p| p.0 >= BOUND_FROM as f64)
+            .map(|&(t, rm, rs, cm, cs)| {
+                let scale = 0.5 * (rm.abs() + cm.abs());
+                let se = if scale > 0.0 {
+                    rs.hypot(cs) / scale
+                } else {
+                    0.0
+                };
+                (t, rel(cm, rm), se)
+            })
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    }
+
     /// The most significant test in words.
     pub fn most_significant(&self) -> String {
         self.tests
@@ -294,15 +337,11 @@ fn rel(c: f64, r: f64) -> f64 {
     if scale > 0.0 { (c - r) / scale } else { 0.0 }
 }
 
-fn std_normal() -> Normal {
-    Normal::new(0.0, 1.0).expect("standard normal")
-}
-
 /// A test without its family outcome.
-fn test(kind: TestKind, observable: &str, at: u64, r: &Summary, c: &Summary) -> Test {
+fn test(kind: TestKind, observable: &'static str, at: u64, r: &Summary, c: &Summary) -> Test {
     Test {
         kind,
-        observable: observable.to_string(),
+        observable,
         at,
         reference_mean: r.mean,
         reference_se: r.se,
@@ -322,7 +361,13 @@ fn test(kind: TestKind, observable: &str, at: u64, r: &Summary, c: &Summary) -> 
 }
 
 /// Welch test of the means of `r` and `c`; `None` with too few values.
-fn mean_test(kind: TestKind, observable: &str, at: u64, r: &[f64], c: &[f64]) -> Option<Test> {
+fn mean_test(
+    kind: TestKind,
+    observable: &'static str,
+    at: u64,
+    r: &[f64],
+    c: &[f64],
+) -> Option<Test> {
     let (r, c) = (finite(r), finite(c));
     if r.len() < MIN_VALUES || c.len() < MIN_VALUES {
         return None;
@@ -339,7 +384,7 @@ fn mean_test(kind: TestKind, observable: &str, at: u64, r: &[f64], c: &[f64]) ->
 /// Anderson-Darling (and KS) of `r` against `c`; `Err` says why not.
 fn dist_test(
     kind: TestKind,
-    observable: &str,
+    observable: &'static str,
     at: u64,
     r: &[f64],
     c: &[f64],
@@ -370,53 +415,7 @@ fn dist_test(
 /// Chi-square homogeneity of the pooled size distributions of the replicas
 /// `r` and `c` (each a list of cluster sizes), Rao-Scott corrected.
 fn size_test(at: u64, r: &[Vec<u32>], c: &[Vec<u32>]) -> Result<Test, String> {
-    let pooled =
-        |e: &[Vec<u32>]| -> Vec<usize> { e.iter().flatten().map(|&s| s as usize).collect() };
-    let (pr, pc) = (pooled(r), pooled(c));
-    let table = stats::integer_counts(&[&pr, &pc]);
-    let chi = stats::chi2_homogeneity(&table, MIN_EXPECTED).map_err(|e| e.to_string())?;
-    // Rao-Scott: per ensemble and bin, Var(p_hat) from the replicas (ratio
-    // estimator, linearised) over the multinomial p(1-p)/m.
-    let bins = &chi.bins;
-    let design = |e: &[Vec<u32>]| -> f64 {
-        let m_total: f64 = e.iter().map(|s| s.len() as f64).sum();
-        let n_rep = e.len() as f64;
-        let mut weighted = 0.0;
-        let mut weights = 0.0;
-        for &(lo, hi) in bins {
-            let counts: Vec<f64> = e
-                .iter()
-                .map(|s| {
-                    s.iter()
-                        .filter(|&&x| (lo..=hi).contains(&(x as usize)))
-                        .count() as f64
-                })
-                .collect();
-            let p = counts.iter().sum::<f64>() / m_total;
-            if p <= 0.0 || p >= 1.0 {
-                continue;
-            }
-            let var_hat = n_rep / (n_rep - 1.0)
-                * e.iter()
-                    .zip(&counts)
-                    .map(|(s, &k)| (k - p * s.len() as f64).powi(2))
-                    .sum::<f64>()
-                / (m_total * m_total);
-            let d = var_hat / (p * (1.0 - p) / m_total);
-            weighted += (1.0 - p) * d;
-            weights += 1.0 - p;
-        }
-        if weights > 0.0 {
-            weighted / weights
-        } else {
-            1.0
-        }
-    };
-    let deff = (0.5 * (design(r) + design(c))).max(1.0);
-    let statistic = chi.statistic / deff;
-    let p = ChiSquared::new(chi.df as f64)
-        .map_err(|e| e.to_string())?
-        .sf(statistic);
+    let chi = stats::rao_scott_homogeneity(&[r, c], MIN_EXPECTED).map_err(|e| e.to_string())?;
     let mean_size = |e: &[Vec<u32>]| -> Result<Summary, String> {
         // Per replica: mean cluster size n0 / N.
         let per: Vec<f64> = e
@@ -432,10 +431,10 @@ fn size_test(at: u64, r: &[Vec<u32>], c: &[Vec<u32>]) -> Result<Test, String> {
         &mean_size(r)?,
         &mean_size(c)?,
     );
-    t.statistic = statistic;
-    t.p_value = p.clamp(0.0, 1.0);
-    t.df = Some(chi.df);
-    t.design_effect = Some(deff);
+    t.statistic = chi.statistic;
+    t.p_value = chi.p_value;
+    t.df = Some(chi.uncorrected.df);
+    t.design_effect = Some(chi.design_effect);
     Ok(t)
 }
 
@@ -447,7 +446,7 @@ fn bound_test(mean: &Test, bound: f64) -> Test {
     let excess = diff - bound * scale;
     let (z, p) = if se > 0.0 {
         let z = excess / se;
-        (z, std_normal().sf(z))
+        (z, Normal::standard().sf(z))
     } else {
         let z = if excess > 0.0 {
             f64::INFINITY
@@ -503,15 +502,9 @@ pub fn compare(
     let mut series = IndexMap::new();
     let mut summaries = Vec::new();
     let t_first = t_bound.map_or(t_equal, |b| b.min(t_equal));
-    for name in MEAN_OBSERVABLES {
-        let (Some(rc), Some(cc)) = (reference.columns.get(name), candidate.columns.get(name))
-        else {
-            notes.push(format!(
-                "observable `{name}` is not a column of Sample in this build: skipped"
-            ));
-            continue;
-        };
-        let equality = !(bounded && CUMULATIVE.contains(&name));
+    for column in MEAN_OBSERVABLES {
+        let (rc, cc) = (&reference.columns[&column], &candidate.columns[&column]);
+        let equality = !(bounded && CUMULATIVE.contains(&column));
         let mut skipped = Vec::new();
         let mut points = Vec::new();
         for (i, &t) in reference.times.iter().enumerate() {
@@ -521,14 +514,14 @@ pub fn compare(
             if t < t_first.min(BOUND_FROM) {
                 continue;
             }
-            let Some(m) = mean_test(TestKind::Mean, name, t, &rc[i], &cc[i]) else {
+            let Some(m) = mean_test(TestKind::Mean, column.name(), t, &rc[i], &cc[i]) else {
                 skipped.push(t);
                 continue;
             };
             if t >= BOUND_FROM {
                 summaries.push(m.clone());
             }
-            if let (Some(tb), Some(b)) = (t_bound, bound_of(name))
+            if let (Some(tb), Some(b)) = (t_bound, bound_of(column))
                 && t >= tb.max(b.from)
             {
                 tests.push(bound_test(&m, b.bound));
@@ -537,18 +530,18 @@ pub fn compare(
                 tests.push(m);
             }
         }
-        series.insert(name.to_string(), points);
+        series.insert(column, points);
         if !skipped.is_empty() {
             notes.push(format!(
-                "mean of `{name}`: fewer than {MIN_VALUES} defined values at t = {skipped:?}: skipped"
+                "mean of `{column}`: fewer than {MIN_VALUES} defined values at t = {skipped:?}: skipped"
             ));
         }
     }
 
     // Distributions at the distribution times.
-    let mut dist_names: Vec<&str> = DIST_OBSERVABLES.to_vec();
+    let mut dist_columns: Vec<Column> = DIST_OBSERVABLES.to_vec();
     if case.clock_test {
-        dist_names.extend(CLOCK_OBSERVABLES);
+        dist_columns.extend(CLOCK_OBSERVABLES);
     }
     for (j, &t) in reference.dist_times.iter().enumerate() {
         if t < t_equal {
@@ -559,13 +552,13 @@ pub fn compare(
             .iter()
             .position(|&x| x == t)
             .expect("distribution times are sample times");
-        for name in &dist_names {
-            let (Some(r), Some(c)) = (reference.at(name, i), candidate.at(name, i)) else {
-                continue;
-            };
-            match dist_test(TestKind::Distribution, name, t, r, c) {
+        for &column in &dist_columns {
+            let (r, c) = (reference.at(column, i), candidate.at(column, i));
+            match dist_test(TestKind::Distribution, column.name(), t, r, c) {
                 Ok(x) => tests.push(x),
-                Err(e) => notes.push(format!("distribution of `{name}` at t = {t}: {e}: skipped")),
+                Err(e) => notes.push(format!(
+                    "distribution of `{column}` at t = {t}: {e}: skipped"
+                )),
             }
         }
         match size_test(t, &reference.sizes[j], &candidate.sizes[j]) {
@@ -582,21 +575,22 @@ pub fn compare(
             .times
             .iter()
             .position(|&x| x >= t_equal)
-            .and_then(|i| {
-                let m = reference.at("moves", i)?;
-                let r = reference.at("rolls", i)?;
-                Some(m.iter().zip(r).map(|(a, b)| a + b).sum::<f64>() / m.len() as f64)
+            .map(|i| {
+                let m = reference.at(Column::Moves, i);
+                let r = reference.at(Column::Rolls, i);
+                m.iter().zip(r).map(|(a, b)| a + b).sum::<f64>() / m.len() as f64
             })
             .unwrap_or(0.0),
     };
     let mut event_series = IndexMap::new();
     let mut unreached = Vec::new();
-    for name in EVENT_OBSERVABLES {
-        let (r, c) = (&reference.events[name], &candidate.events[name]);
+    for column in EVENT_OBSERVABLES {
+        let (r, c) = (&reference.events[&column], &candidate.events[&column]);
+        let name = column.name();
         let mut points = Vec::new();
         for (j, &k) in reference.thresholds.iter().enumerate() {
             if r[j].iter().chain(&c[j]).any(|x| x.is_nan()) {
-                if name == EVENT_OBSERVABLES[0] {
+                if column == EVENT_OBSERVABLES[0] {
                     unreached.push(k);
                 }
                 continue;
@@ -615,7 +609,7 @@ pub fn compare(
                 Err(e) => notes.push(format!("distribution of `{name}` at K = {k}: {e}: skipped")),
             }
         }
-        event_series.insert(name.to_string(), points);
+        event_series.insert(column, points);
     }
     if !unreached.is_empty() {
         notes.push(format!(
@@ -634,13 +628,13 @@ pub fn compare(
         t.p_holm = a;
         t.rejected = a <= alpha;
     }
-    let mut by_kind: BTreeMap<String, Count> = BTreeMap::new();
-    for kind in super::compare::TEST_KINDS {
+    let mut by_kind: BTreeMap<TestKind, Count> = BTreeMap::new();
+    for &kind in TestKind::VARIANTS {
         let of: Vec<&Test> = tests.iter().filter(|t| t.kind == kind).collect();
         if !of.is_empty() {
             let rejected = of.iter().filter(|t| t.rejected).count();
             by_kind.insert(
-                kind.name().into(),
+                kind,
                 Count {
                     rejected,
                     tests: of.len(),
@@ -652,7 +646,12 @@ pub fn compare(
     let max_rel_diff = summaries
         .iter()
         .max_by(|a, b| a.rel_diff.abs().total_cmp(&b.rel_diff.abs()))
-        .map(|t| (t.observable.clone(), t.at, t.rel_diff, rel_se(t)));
+        .map(|t| MaxRelDiff {
+            observable: t.observable,
+            t: t.at,
+            rel_diff: t.rel_diff,
+            se: rel_se(t),
+        });
     let min_p_holm = tests.iter().map(|t| t.p_holm).fold(1.0, f64::min);
     if tests.is_empty() {
         notes.push("no test could be made".into());
@@ -684,7 +683,7 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, RngExt, SeedableRng};
+    use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     fn mean(m_r: f64, se_r: f64, m_c: f64, se_c: f64) -> Test {
@@ -710,54 +709,6 @@ mod tests {
         let t = bound_test(&mean(100.0, 2.0, 103.0, 2.0), 0.01);
         assert!(t.p_value > 0.1, "{t:?}");
         assert!((t.rel_diff - 3.0 / 101.5).abs() < 1e-12);
-    }
-
-    /// Replicas of `m` clusters with sizes drawn by `size`.
-    fn replicas(
-        rng: &mut impl Rng,
-        n: usize,
-        m: usize,
-        size: &mut dyn FnMut(&mut dyn Rng, usize) -> u32,
-    ) -> Vec<Vec<u32>> {
-        (0..n)
-            .map(|r| (0..m).map(|_| size(&mut *rng, r)).collect())
-            .collect()
-    }
-
-    #[test]
-    fn size_test_design_effect_is_one_for_independent_clusters_and_large_for_correlated() {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-        let mut iid = |rng: &mut dyn Rng, _: usize| 1 + rng.random_range(0..6u32);
-        let a = replicas(&mut rng, 200, 50, &mut iid);
-        let b = replicas(&mut rng, 200, 50, &mut iid);
-        let t = size_test(10, &a, &b).unwrap();
-        let d = t.design_effect.unwrap();
-        assert!((1.0..1.3).contains(&d), "iid clusters: design effect {d}");
-        assert!(t.p_value > 1e-3, "same law: {t:?}");
-        // Every cluster of a replica has the replica's size: the pooled
-        // counts are far more variable than multinomial ones.
-        let shared = |rng: &mut dyn Rng, _: usize| 1 + rng.random_range(0..6u32);
-        let per_replica = |rng: &mut Xoshiro256PlusPlus| -> Vec<Vec<u32>> {
-            (0..200)
-                .map(|_| {
-                    let s = shared(&mut *rng, 0);
-                    vec![s; 50]
-                })
-                .collect()
-        };
-        let a = per_replica(&mut rng);
-        let b = per_replica(&mut rng);
-        let t = size_test(10, &a, &b).unwrap();
-        assert!(t.design_effect.unwrap() > 20.0, "{t:?}");
-        assert!(
-            t.p_value > 1e-3,
-            "corrected test does not reject equal laws: {t:?}"
-        );
-        // Different laws are still rejected.
-        let mut big = |rng: &mut dyn Rng, _: usize| 2 + rng.random_range(0..6u32);
-        let c = replicas(&mut rng, 200, 50, &mut big);
-        let a = replicas(&mut rng, 200, 50, &mut iid);
-        assert!(size_test(10, &a, &c).unwrap().p_value < 1e-10);
     }
 
     #[test]
