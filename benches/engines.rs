@@ -1,6 +1,6 @@
 //! `kmc` beside `sweep` on the scenarios of issue 3 (criterion).
 //!
-//! Groups: `default_run` (the paper's Fig. 3 run, MODEL.md defaults),
+//! Groups: `default_run` (the paper's Fig. 3 run, docs/model.md defaults),
 //! `early_large` (the first 100 sweeps at L = 1000, n0 = 50000) and
 //! `long_compaction` (L = 200, n0 = 2000, beta = 0.0005, t_max = 300000).
 //! Each has one id per engine, `BenchmarkId::new("kmc", L)` and

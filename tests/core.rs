@@ -1,4 +1,4 @@
-//! Integration tests of the core model (MODEL.md M1-M8), run against every
+//! Integration tests of the core model (docs/model.md M1-M8), run against every
 //! engine configuration: the sweep engine in its three visiting orders and
 //! the event-driven engine.
 //!

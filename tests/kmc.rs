@@ -1,5 +1,5 @@
-//! Statistical and bookkeeping tests of the event-driven engine (MODEL.md M8)
-//! against the sweep engine (M5), issue 3.
+//! Statistical and bookkeeping tests of the event-driven engine
+//! (docs/model.md M8) against the sweep engine (M5), issue 3.
 //!
 //! Every statistical test uses fixed seeds and states its significance level
 //! next to the assertion; each comes with a positive control that feeds the

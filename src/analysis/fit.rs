@@ -1,4 +1,4 @@
-//! Theory fits of MODEL.md M10 (paper Eqs. 3 and 4) to a run's or an
+//! Theory fits of docs/model.md M10 (paper Eqs. 3 and 4) to a run's or an
 //! ensemble's time series.
 //!
 //! Role: given sampled N(t) (number of clusters) and the mean aggregate area
@@ -11,8 +11,8 @@
 //! and [`write_fit_json`] stores the result as `fit.json`.
 //!
 //! Conventions:
-//! - Time is in sweeps (MODEL.md M5); K is per sweep per cluster, tau_c in
-//!   sweeps, areas in lattice sites (MODEL.md M9 `A_P`, `A_g`).
+//! - Time is in sweeps (docs/model.md M5); K is per sweep per cluster, tau_c in
+//!   sweeps, areas in lattice sites (docs/model.md M9 `A_P`, `A_g`).
 //! - Both fits are least squares on *log residuals*
 //!   `ln(model(t_i)) - ln(data_i)`: N falls by two decades and A varies by an
 //!   order of magnitude, and the scatter of both is multiplicative, so this

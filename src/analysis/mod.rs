@@ -1,3 +1,3 @@
-//! Theory fits of MODEL.md M10 (paper Eqs. 3 and 4).
+//! Theory fits of docs/model.md M10 (paper Eqs. 3 and 4).
 
 pub mod fit;

@@ -1,4 +1,4 @@
-//! `cellagg fit DIR`: the theory fits of MODEL.md M10.
+//! `cellagg fit DIR`: the theory fits of docs/model.md M10.
 
 use super::UsageError;
 use cellagg::analysis::fit::{fit_dir_window, write_fit_json, write_theory_csv};

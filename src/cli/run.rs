@@ -20,7 +20,7 @@ use std::time::Instant;
 /// Parameters shared by `run` and `ensemble`.
 #[derive(Args, Debug, Clone)]
 pub struct ParamArgs {
-    /// TOML file with parameters (MODEL.md names; unknown keys are errors).
+    /// TOML file with parameters (docs/model.md names; unknown keys are errors).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Override one parameter, e.g. `--set beta=0.005` (repeatable; wins

@@ -1,5 +1,5 @@
 //! The one clock: how continuous event time and sweeps map onto each other
-//! (MODEL.md M5, M8). Every engine measures time in sweeps.
+//! (docs/model.md M5, M8). Every engine measures time in sweeps.
 //!
 //! - Event-driven engines: every cluster carries a Poisson clock of rate 1
 //!   per sweep, so one unit of continuous time is one sweep

@@ -1,4 +1,4 @@
-//! The event-driven engine (MODEL.md M8): per-cluster rates, Gillespie
+//! The event-driven engine (docs/model.md M8): per-cluster rates, Gillespie
 //! selection, continuous time in sweeps.
 //!
 //! Every cluster carries a Poisson clock of rate 1 per sweep, and only ticks

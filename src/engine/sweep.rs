@@ -1,4 +1,4 @@
-//! The faithful sweep engine (MODEL.md M5): the paper's algorithm, step by
+//! The faithful sweep engine (docs/model.md M5): the paper's algorithm, step by
 //! step, with the three visiting orders.
 //!
 //! Cost of one sweep: `cells` shuffles all n0 cells (O(n0)) and lets each

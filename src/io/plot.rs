@@ -121,7 +121,8 @@ pub enum PlotError {
     },
 }
 
-/// Theory curves (MODEL.md M10) to overlay, as (t in sweeps, value) points.
+/// Theory curves (docs/model.md M10) to overlay, as (t in sweeps, value)
+/// points.
 ///
 /// Each curve is optional; points with t <= 0 or a non-finite value are not
 /// drawn.

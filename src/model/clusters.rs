@@ -1,5 +1,5 @@
-//! Cells and clusters (MODEL.md M4): occupancy, membership, merging and the
-//! connectivity veto of M7.
+//! Cells and clusters (docs/model.md M4): occupancy, membership, merging and
+//! the connectivity veto of M7.
 //!
 //! Cells have stable ids `0..n0`; `site_cell` maps a site to its cell and
 //! `cell_site` back. Cluster ids are the ids of the initial clusters: a merge

@@ -1,4 +1,4 @@
-//! Initial placement of the cells (MODEL.md M2).
+//! Initial placement of the cells (docs/model.md M2).
 //!
 //! `uniform`: n0 distinct sites uniformly at random (a partial Fisher-Yates
 //! shuffle, O(L^2) memory, O(n0) draws). `non-touching`: sequential random

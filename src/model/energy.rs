@@ -1,4 +1,4 @@
-//! The binding energy of MODEL.md M3, kept as an incremental field.
+//! The binding energy of docs/model.md M3, kept as an incremental field.
 //!
 //! For every site `x` the field stores `count[x][k]`: how many cells lie in
 //! neighbour class k (k = 0, 1, 2 for eps1, eps2, eps3) of `x`, the cell at

@@ -1,4 +1,4 @@
-//! The L x L square lattice of MODEL.md M1: site indexing, Moore neighbour
+//! The L x L square lattice of docs/model.md M1: site indexing, Moore neighbour
 //! tables and displacement arithmetic for both boundaries.
 //!
 //! Sites are numbered `s = y * L + x`. The eight Moore directions are

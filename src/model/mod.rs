@@ -1,4 +1,4 @@
-//! The model of `MODEL.md`, rules M1 to M7, with no engine in it.
+//! The model of `docs/model.md`, rules M1 to M7, with no engine in it.
 //!
 //! | rule | file |
 //! |---|---|

@@ -1,5 +1,6 @@
-//! Parameters of the model (MODEL.md's parameter table), their validation, and
-//! how they are read: defaults, then a TOML file, then `--set key=value`.
+//! Parameters of the model (docs/model.md's parameter table), their
+//! validation, and how they are read: defaults, then a TOML file, then
+//! `--set key=value`.
 //!
 //! Everything is parsed once here into typed values; the core never matches on
 //! a string. A value outside its valid range is an error that names the
@@ -8,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Meaning of "1st/2nd/3rd neighbours" in the energy (MODEL.md M3).
+/// Meaning of "1st/2nd/3rd neighbours" in the energy (docs/model.md M3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Neighbourhood {
@@ -18,7 +19,7 @@ pub enum Neighbourhood {
     Shells,
 }
 
-/// Lattice edges (MODEL.md M1).
+/// Lattice edges (docs/model.md M1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Boundary {
@@ -28,7 +29,7 @@ pub enum Boundary {
     Walls,
 }
 
-/// Initial placement (MODEL.md M2).
+/// Initial placement (docs/model.md M2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Deposition {
@@ -38,7 +39,7 @@ pub enum Deposition {
     NonTouching,
 }
 
-/// Visiting order inside a sweep (MODEL.md M5).
+/// Visiting order inside a sweep (docs/model.md M5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Order {
@@ -128,7 +129,7 @@ impl<'de> Deserialize<'de> for CriticalSize {
 /// `f64` (the engines' clocks).
 pub const MAX_T_MAX: u64 = 1 << 53;
 
-/// Every parameter of MODEL.md's table, validated.
+/// Every parameter of docs/model.md's table, validated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
@@ -188,7 +189,7 @@ pub enum ParamError {
     /// A value outside its valid range.
     #[error("{name} = {value} is out of range: {valid}")]
     OutOfRange {
-        /// Parameter name as in MODEL.md.
+        /// Parameter name as in docs/model.md.
         name: &'static str,
         /// The value given.
         value: String,
@@ -243,7 +244,7 @@ fn name_the_key(table: &toml::Table, message: &str) -> String {
 }
 
 impl Params {
-    /// Checks every range of MODEL.md's table.
+    /// Checks every range of docs/model.md's table.
     pub fn validate(&self) -> Result<(), ParamError> {
         if self.l < 7 {
             return Err(out_of_range("L", self.l, "L >= 7"));

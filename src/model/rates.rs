@@ -1,4 +1,4 @@
-//! The probabilities of MODEL.md M6 and the event rates of M8, and the n_c
+//! The probabilities of docs/model.md M6 and the event rates of M8, and the n_c
 //! rule: plain functions of a cluster's size, with no lattice and no state.
 //!
 //! Conventions: probabilities are per action (one tick of a cluster's clock,

@@ -1,4 +1,4 @@
-//! MODEL.md M6 and M7: what happens when a cluster acts. This is the only
+//! docs/model.md M6 and M7: what happens when a cluster acts. This is the only
 //! place where an action's physics lives; every engine calls it.
 //!
 //! [`Physics`] is what an engine acts through: the probabilities of
@@ -72,7 +72,7 @@ pub trait Physics: Clone + std::fmt::Debug + Send + Sync {
     }
 }
 
-/// The model of MODEL.md: the probabilities of [`Rates`] and the
+/// The model of docs/model.md: the probabilities of [`Rates`] and the
 /// connectivity veto of [`Clusters::stays_connected`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {

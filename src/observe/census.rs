@@ -1,6 +1,6 @@
 //! The clusters of a [`State`] measured at one sample time: each cluster's
-//! [`ClusterShape`] (MODEL.md M9), whether it is an aggregate and whether it
-//! can still translate, and the size distribution.
+//! [`ClusterShape`] (docs/model.md M9), whether it is an aggregate and
+//! whether it can still translate, and the size distribution.
 //!
 //! Role: the bridge between the simulation state and the pure per-cluster
 //! functions of [`super::geometry`]. It reads the state only; it is called by
@@ -8,7 +8,7 @@
 //!
 //! Conventions:
 //! - An *aggregate* is a cluster with n >= n_c, or n >= n_min when n_c is
-//!   `inf` (MODEL.md M9); see [`is_aggregate`].
+//!   `inf` (docs/model.md M9); see [`is_aggregate`].
 //! - A cluster is *mobile* when it may still translate (n < n_c, M6), the
 //!   convention of the snapshot pictures.
 //! - Clusters are listed in increasing id order (ids are stable, M4), so
@@ -35,7 +35,8 @@ pub struct Measured {
     pub shape: ClusterShape,
 }
 
-/// Whether a cluster of `n` cells is an aggregate under `params` (MODEL.md M9).
+/// Whether a cluster of `n` cells is an aggregate under `params`
+/// (docs/model.md M9).
 pub fn is_aggregate(params: &Params, n: usize) -> bool {
     match params.n_c {
         CriticalSize::Finite(nc) => n as u64 >= nc,

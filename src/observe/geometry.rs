@@ -1,4 +1,4 @@
-//! Per-cluster geometric observables of MODEL.md M9: perimeter, radius of
+//! Per-cluster geometric observables of docs/model.md M9: perimeter, radius of
 //! gyration, Moore bonds (compactness), centroid, mass-radius dimension, the
 //! two area estimates, and the ensemble fractal dimension from ln Rg vs ln n.
 //!
@@ -684,7 +684,7 @@ pub fn area_from_gyration(rg: f64) -> f64 {
     2.0 * PI * rg * rg
 }
 
-/// The geometric observables of one cluster (MODEL.md M9).
+/// The geometric observables of one cluster (docs/model.md M9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClusterShape {
     /// Number of cells.
@@ -980,7 +980,7 @@ pub struct EnsembleDim {
     pub clusters_used: usize,
 }
 
-/// D_ens (MODEL.md M9): least-squares slope of ln Rg against ln n over the
+/// D_ens (docs/model.md M9): least-squares slope of ln Rg against ln n over the
 /// clusters `(n, rg)` with `n >= n_min` and finite `rg > 0` (so spanning
 /// clusters, whose `rg` is NaN, and single cells are left out); D = 1/slope.
 ///

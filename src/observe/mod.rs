@@ -1,5 +1,5 @@
-//! Observables of MODEL.md M9, computed from the lattice state without touching
-//! an engine.
+//! Observables of docs/model.md M9, computed from the lattice state without
+//! touching an engine.
 //!
 //! Role: pure functions from a set of occupied sites to numbers. Observers call
 //! them at the sample times the driver chooses; nothing here mutates the state

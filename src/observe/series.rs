@@ -5,7 +5,7 @@
 //! flushed one at a time: a killed run leaves every row up to its last
 //! sample.
 //!
-//! Columns (INTERFACE.md names first, then additions), MODEL.md M9:
+//! Columns (INTERFACE.md names first, then additions), docs/model.md M9:
 //! - `t, clusters, largest, energy, moves, rolls`: time, N(t), largest
 //!   cluster, total pair energy, accepted translations and rolls.
 //! - `aggregates`: number of aggregates (n >= n_c, or n >= n_min when n_c is

@@ -1,6 +1,6 @@
 //! The validation suite: statistical proof that the event-driven engine
-//! (MODEL.md M8) simulates the model of the faithful sweep engine (M5), and
-//! that the same tests reject deliberately wrong engines.
+//! (docs/model.md M8) simulates the model of the faithful sweep engine (M5),
+//! and that the same tests reject deliberately wrong engines.
 //!
 //! # What is compared
 //!
