@@ -1,7 +1,7 @@
 //! `cellagg fit DIR`: the theory fits of MODEL.md M10.
 
 use super::UsageError;
-use cellagg::analysis::fit::{fit_dir_window, write_fit_json, write_theory_csv};
+use cellagg::io::fits::{fit_dir, write_fit_json, write_theory_csv};
 use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
@@ -37,7 +37,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<ExitCode> {
     if !args.dir.is_dir() {
         return Err(UsageError(format!("{}: not a folder", args.dir.display())).into());
     }
-    let (report, times) = fit_dir_window(&args.dir, args.k_window)?;
+    let (report, times) = fit_dir(&args.dir, args.k_window)?;
     let json = write_fit_json(&args.dir, &report)?;
     let theory = write_theory_csv(&args.dir, &report, &times)?;
     // A closed stdout (`| head`) is not an error: the files are written.

@@ -4,8 +4,9 @@
 //! [`crate::run::observers`]; the statistics of an ensemble in
 //! [`crate::run::ensemble`]).
 //!
-//! Formats (all CSV files have a header row; numbers use Rust's shortest
-//! round-trip formatting, undefined values are `NaN`, flags are 0 or 1):
+//! Formats (all CSV files have a header row and are written through
+//! [`crate::io::table`]; numbers use Rust's shortest round-trip formatting,
+//! undefined values are `NaN`, flags are 0 or 1):
 //! - `sizes.csv`: the size distribution, `t,size,count`, one row per cluster
 //!   size present at each sample time (sizes increasing).
 //! - `clusters-<t>.csv` (t in sweeps): one row per cluster at time t, in
@@ -27,11 +28,11 @@
 //! Everything here is deterministic: the bytes depend only on the states
 //! observed, so ensembles are identical for any number of threads.
 
-use std::fmt::Write as _;
 use std::io;
 use std::path::{Path, PathBuf};
 
 use crate::io::snapshot::{DEFAULT_SCALE, SnapshotCell, write_snapshot_png_titled};
+use crate::io::table::{Num, csv_text, write_csv};
 use crate::model::rates::mobile;
 use crate::model::state::State;
 use crate::observe::census::Measured;
@@ -43,11 +44,14 @@ fn flag(b: bool) -> u8 {
     u8::from(b)
 }
 
+/// The `sizes.csv` rows `(t, size, count)` of one sample time.
+fn size_rows(t: u64, hist: &[(usize, usize)]) -> impl Iterator<Item = (u64, usize, usize)> + '_ {
+    hist.iter().map(move |&(size, count)| (t, size, count))
+}
+
 /// Appends the `sizes.csv` rows of one sample time to `out`.
 pub fn push_size_rows(out: &mut String, t: u64, hist: &[(usize, usize)]) {
-    for &(size, count) in hist {
-        writeln!(out, "{t},{size},{count}").expect("writing to a String");
-    }
+    out.push_str(&csv_text(size_rows(t, hist)));
 }
 
 /// Header of `sizes.csv`.
@@ -55,42 +59,51 @@ pub const SIZES_HEADER: &str = "t,size,count";
 
 /// Writes `sizes.csv` from in-memory histograms.
 pub fn write_sizes_csv(path: &Path, sizes: &[(u64, Histogram)]) -> io::Result<()> {
-    let mut out = format!("{SIZES_HEADER}\n");
-    for (t, hist) in sizes {
-        push_size_rows(&mut out, *t, hist);
-    }
-    std::fs::write(path, out)
+    let rows = sizes.iter().flat_map(|(t, hist)| size_rows(*t, hist));
+    write_csv(path, SIZES_HEADER.split(','), rows)
 }
 
-/// Header of a `clusters-<t>.csv` table.
-pub const CLUSTER_TABLE_HEADER: &str = "id,size,aggregate,mobile,perimeter,radius_gyration,area_perimeter,area_gyration,bonds,bonds_normalized,d_mr,centroid_x,centroid_y,spanning";
+/// Header of a `clusters-<t>.csv` table, in the order of the rows'
+/// fields.
+const CLUSTER_TABLE_HEADER: [&str; 14] = [
+    "id",
+    "size",
+    "aggregate",
+    "mobile",
+    "perimeter",
+    "radius_gyration",
+    "area_perimeter",
+    "area_gyration",
+    "bonds",
+    "bonds_normalized",
+    "d_mr",
+    "centroid_x",
+    "centroid_y",
+    "spanning",
+];
 
 /// Writes the per-cluster table of a census (format in the module docs).
 pub fn write_cluster_table(path: &Path, clusters: &[Measured]) -> io::Result<()> {
-    let mut out = format!("{CLUSTER_TABLE_HEADER}\n");
-    for m in clusters {
+    let rows = clusters.iter().map(|m| {
         let s = &m.shape;
-        writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        (
             m.id,
             s.n,
             flag(m.aggregate),
             flag(m.mobile),
             s.perimeter,
-            s.rg,
-            s.area_perimeter(),
-            s.area_gyration(),
+            Num(s.rg),
+            Num(s.area_perimeter()),
+            Num(s.area_gyration()),
             s.bonds,
-            s.bonds_normalized,
-            s.d_mr,
-            s.centroid.0,
-            s.centroid.1,
+            Num(s.bonds_normalized),
+            Num(s.d_mr),
+            Num(s.centroid.0),
+            Num(s.centroid.1),
             flag(s.spanning || s.disconnected),
         )
-        .expect("writing to a String");
-    }
-    std::fs::write(path, out)
+    });
+    write_csv(path, CLUSTER_TABLE_HEADER, rows)
 }
 
 /// The path of the per-cluster table at time `t` in `dir`.
@@ -126,4 +139,29 @@ pub fn write_state_snapshot(path: &Path, state: &State, title: &str) -> io::Resu
         .collect();
     write_snapshot_png_titled(path, state.lattice.side(), &cells, DEFAULT_SCALE, title)
         .map_err(io::Error::other)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_have_their_header_even_when_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        let sizes = dir.path().join("sizes.csv");
+        write_sizes_csv(&sizes, &[(0, vec![(1, 4)]), (10, vec![(1, 2), (2, 1)])]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&sizes).unwrap(),
+            "t,size,count\n0,1,4\n10,1,2\n10,2,1\n"
+        );
+        let mut rows = String::new();
+        push_size_rows(&mut rows, 7, &[(3, 1)]);
+        assert_eq!(rows, "7,3,1\n");
+        let table = dir.path().join("clusters-0.csv");
+        write_cluster_table(&table, &[]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&table).unwrap(),
+            CLUSTER_TABLE_HEADER.join(",") + "\n"
+        );
+    }
 }

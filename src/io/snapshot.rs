@@ -6,28 +6,29 @@
 //! - Empty sites are white.
 //! - Each cluster has a colour chosen by a deterministic hash of its id into
 //!   a palette of 24 well-separated colours (24 hues, 15 degrees apart, at
-//!   alternating brightness), see [`cluster_colour`]. Neighbouring clusters
+//!   alternating brightness). Neighbouring clusters
 //!   can share a colour; outlines keep aggregates apart.
 //! - Immobile aggregates (`mobile == false`) are filled with the saturated
 //!   colour and, when `scale >= 3`, outlined: each side of a site that faces a
 //!   site not of the same cluster (or the image edge) gets a one-pixel line in
-//!   [`outline_colour`], the fill darkened.
+//!   the fill darkened to 45 %.
 //! - Mobile clusters are filled with a light tint of their colour (half white)
 //!   and have no outline.
 //!
-//! [`DEFAULT_SCALE`] makes a 200 x 200 lattice 800 x 800 pixels. PNGs are
-//! written with the `png` crate (8-bit RGB); only the optional title strip of
-//! [`write_snapshot_png_titled`] uses plotters (with the embedded font).
+//! [`DEFAULT_SCALE`] makes a 200 x 200 lattice 800 x 800 pixels. The lattice
+//! is painted into an RGB buffer block by block, the title strip above it is
+//! drawn with plotters (with the embedded font), and the PNG is written by
+//! [`crate::io::png`] (8-bit RGB).
 //! Cost: time and memory O((l * scale)^2).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use thiserror::Error;
 
-use super::png::encode_rgb_png;
-use super::style::ensure_font;
+use super::png::{PictureError, write_rgb_png};
+use super::style::{FONT, ensure_font};
 
 /// Pixels per lattice site by default: a 200 x 200 lattice gives 800 x 800.
 pub const DEFAULT_SCALE: u32 = 4;
@@ -90,34 +91,20 @@ pub enum SnapshotError {
         /// Row of the site.
         y: u32,
     },
-    /// Drawing the title failed.
-    #[error("drawing the title of {}: {message}", path.display())]
-    Draw {
-        /// The PNG file.
-        path: PathBuf,
-        /// The drawing backend's message.
-        message: String,
-    },
-    /// Writing the PNG failed (including I/O errors).
-    #[error("writing {}: {source}", path.display())]
-    Encode {
-        /// The PNG file.
-        path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: png::EncodingError,
-    },
+    /// Drawing the title or writing the PNG failed.
+    #[error(transparent)]
+    Picture(#[from] PictureError),
 }
 
 /// An 8-bit RGB image, rows top to bottom.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SnapshotImage {
+struct SnapshotImage {
     /// Width in pixels.
-    pub width: u32,
+    width: u32,
     /// Height in pixels.
-    pub height: u32,
+    height: u32,
     /// `width * height * 3` bytes, R, G, B per pixel.
-    pub rgb: Vec<u8>,
+    rgb: Vec<u8>,
 }
 
 const PALETTE_SIZE: u64 = 24;
@@ -157,7 +144,7 @@ fn base_colour(cluster: u32) -> [u8; 3] {
 
 /// Fill colour of the sites of `cluster`: the saturated palette colour for an
 /// immobile aggregate, a light tint of it (mixed half and half with white) when mobile.
-pub fn cluster_colour(cluster: u32, mobile: bool) -> [u8; 3] {
+fn cluster_colour(cluster: u32, mobile: bool) -> [u8; 3] {
     let c = base_colour(cluster);
     if mobile {
         c.map(|u| ((f64::from(u) + 255.0) / 2.0).round() as u8)
@@ -167,13 +154,13 @@ pub fn cluster_colour(cluster: u32, mobile: bool) -> [u8; 3] {
 }
 
 /// Outline colour of an immobile aggregate: its fill at 45% brightness.
-pub fn outline_colour(cluster: u32) -> [u8; 3] {
+fn outline_colour(cluster: u32) -> [u8; 3] {
     base_colour(cluster).map(|u| (0.45 * f64::from(u)).round() as u8)
 }
 
 /// Renders the lattice of side `l` with the given occupied sites, `scale`
 /// pixels per site (see the module docs for the colours).
-pub fn render_snapshot(
+fn render_snapshot(
     l: usize,
     cells: &[SnapshotCell],
     scale: u32,
@@ -254,25 +241,10 @@ pub fn render_snapshot(
     })
 }
 
-/// Writes the lattice picture of [`render_snapshot`] to `path` as a PNG of
-/// `(l * scale)` x `(l * scale)` pixels.
-pub fn write_snapshot_png(
-    path: &Path,
-    l: usize,
-    cells: &[SnapshotCell],
-    scale: u32,
-) -> Result<(), SnapshotError> {
-    let image = render_snapshot(l, cells, scale)?;
-    encode_rgb_png(path, image.width, image.height, &image.rgb).map_err(|source| {
-        SnapshotError::Encode {
-            path: path.to_path_buf(),
-            source,
-        }
-    })
-}
-
-/// Like [`write_snapshot_png`], with a white strip of [`TITLE_HEIGHT`] pixels
-/// on top holding `title` (e.g. `"t = 1000 sweeps"`), drawn with plotters.
+/// Writes the lattice of side `l` with the given occupied sites as a PNG,
+/// `scale` pixels per site (colours in the module docs), under a white strip
+/// of [`TITLE_HEIGHT`] pixels holding `title` (e.g. `"t = 1000 sweeps"`),
+/// drawn with plotters: `(l * scale)` x `(l * scale + TITLE_HEIGHT)` pixels.
 /// A title wider than the image is cut off.
 pub fn write_snapshot_png_titled(
     path: &Path,
@@ -287,38 +259,19 @@ pub fn write_snapshot_png_titled(
     ensure_font();
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, TITLE_HEIGHT)).into_drawing_area();
-        let style =
-            TextStyle::from((FontFamily::SansSerif, 22)).pos(Pos::new(HPos::Left, VPos::Center));
+        let style = TextStyle::from((FONT, 22)).pos(Pos::new(HPos::Left, VPos::Center));
         root.draw(&Text::new(title, (8, TITLE_HEIGHT as i32 / 2), style))
             .and_then(|_| root.present())
-            .map_err(|e| SnapshotError::Draw {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| PictureError::draw(path, e))?;
     }
     rgb.extend_from_slice(&image.rgb);
-    encode_rgb_png(path, w, h, &rgb).map_err(|source| SnapshotError::Encode {
-        path: path.to_path_buf(),
-        source,
-    })
+    Ok(write_rgb_png(path, w, h, &rgb)?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::io::png::decode_rgb_png;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-
-    fn temp_png(name: &str) -> PathBuf {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "cellagg-snapshot-{}-{}",
-            std::process::id(),
-            COUNTER.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
-    }
 
     fn pixel(rgb: &[u8], width: u32, x: u32, y: u32) -> [u8; 3] {
         let p = ((y * width + x) * 3) as usize;
@@ -346,27 +299,26 @@ mod tests {
 
     #[test]
     fn snapshot_png_has_lattice_size_and_colours() {
-        let path = temp_png("snap.png");
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("snap.png");
         let scale = 4;
-        write_snapshot_png(&path, 10, &cells(), scale).unwrap();
+        write_snapshot_png_titled(&path, 10, &cells(), scale, "").unwrap();
         let (w, h, rgb) = decode_rgb_png(&path);
-        assert_eq!((w, h), (40, 40));
-        assert_eq!(rgb.len(), 40 * 40 * 3);
+        assert_eq!((w, h), (40, 40 + TITLE_HEIGHT));
+        assert_eq!(rgb.len(), (40 * h * 3) as usize);
+        // The lattice's pixel (x, y), below the title strip.
+        let at = |x: u32, y: u32| pixel(&rgb, w, x, TITLE_HEIGHT + y);
         // Interior pixel of an aggregate site: the aggregate colour.
-        assert_eq!(
-            pixel(&rgb, w, 3 * 4 + 1, 3 * 4 + 2),
-            cluster_colour(7, false)
-        );
+        assert_eq!(at(3 * 4 + 1, 3 * 4 + 2), cluster_colour(7, false));
         // Left edge of the aggregate's left column: outline.
-        assert_eq!(pixel(&rgb, w, 2 * 4, 3 * 4 + 1), outline_colour(7));
+        assert_eq!(at(2 * 4, 3 * 4 + 1), outline_colour(7));
         // Between two sites of the same aggregate: no outline.
-        assert_eq!(pixel(&rgb, w, 3 * 4, 3 * 4 + 1), cluster_colour(7, false));
+        assert_eq!(at(3 * 4, 3 * 4 + 1), cluster_colour(7, false));
         // The mobile cell: light tint, no outline.
-        assert_eq!(pixel(&rgb, w, 8 * 4, 4), cluster_colour(8, true));
+        assert_eq!(at(8 * 4, 4), cluster_colour(8, true));
         // Empty sites are white.
-        assert_eq!(pixel(&rgb, w, 0, 0), [255, 255, 255]);
-        assert_eq!(pixel(&rgb, w, 39, 39), [255, 255, 255]);
-        let _ = std::fs::remove_dir_all(path.parent().unwrap());
+        assert_eq!(at(0, 0), [255, 255, 255]);
+        assert_eq!(at(39, 39), [255, 255, 255]);
     }
 
     #[test]
@@ -421,13 +373,14 @@ mod tests {
             Err(SnapshotError::TooLarge { side: 40_000, .. })
         ));
         let missing = std::env::temp_dir().join("cellagg-no-such-dir/x/snap.png");
-        let err = write_snapshot_png(&missing, 4, &[], 1).unwrap_err();
+        let err = write_snapshot_png_titled(&missing, 4, &[], 1, "t").unwrap_err();
         assert!(err.to_string().contains("snap.png"), "{err}");
     }
 
     #[test]
     fn titled_snapshot_has_a_strip_with_text() {
-        let path = temp_png("titled.png");
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("titled.png");
         write_snapshot_png_titled(&path, 50, &cells(), 4, "t = 1000 sweeps").unwrap();
         let (w, h, rgb) = decode_rgb_png(&path);
         assert_eq!((w, h), (200, 200 + TITLE_HEIGHT));
@@ -442,6 +395,5 @@ mod tests {
             pixel(&rgb, w, 3 * 4 + 1, TITLE_HEIGHT + 3 * 4 + 2),
             cluster_colour(7, false)
         );
-        let _ = std::fs::remove_dir_all(path.parent().unwrap());
     }
 }

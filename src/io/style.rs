@@ -53,3 +53,17 @@ pub fn format_tick(v: f64) -> String {
         s.trim_end_matches('0').trim_end_matches('.').to_owned()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(format_tick(0.0), "0");
+        assert_eq!(format_tick(1000.0), "1000");
+        assert_eq!(format_tick(1.65), "1.65");
+        assert_eq!(format_tick(1e5), "1e5");
+        assert_eq!(format_tick(-2.5), "-2.5");
+    }
+}

@@ -10,11 +10,11 @@
 
 use crate::engine::{Engine, Simulation};
 use crate::io::records::Histogram;
+use crate::io::table::{Num, write_csv};
 use crate::observe::series::{Column, Sample};
 use crate::run::driver::{self, Observer, RunOptions};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
 
@@ -143,53 +143,69 @@ pub fn ensemble_moments(replicas: &[Vec<Sample>]) -> Vec<(u64, Vec<(Column, Mome
 /// # Panics
 /// If the replicas do not share the same sample times.
 pub fn write_ensemble_sizes_csv(path: &Path, replicas: &[&[(u64, Histogram)]]) -> io::Result<()> {
-    let mut out = String::from("t,size,count_mean,count_se\n");
-    if let Some(first) = replicas.first() {
-        for (row, (t, _)) in first.iter().enumerate() {
-            let mut counts: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
-            for (k, r) in replicas.iter().enumerate() {
-                assert_eq!(r[row].0, *t, "replicas with different sample times");
-                for &(size, count) in &r[row].1 {
-                    counts
-                        .entry(size)
-                        .or_insert_with(|| vec![0.0; replicas.len()])[k] = count as f64;
-                }
-            }
-            for (size, c) in counts {
-                let m = Moments::of(c);
-                writeln!(out, "{t},{size},{},{}", m.mean, m.se).expect("writing to a String");
+    let times = replicas.first().map_or(&[][..], |first| *first);
+    let rows = times.iter().enumerate().flat_map(|(row, &(t, _))| {
+        let mut counts: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+        for (k, r) in replicas.iter().enumerate() {
+            assert_eq!(r[row].0, t, "replicas with different sample times");
+            for &(size, count) in &r[row].1 {
+                counts
+                    .entry(size)
+                    .or_insert_with(|| vec![0.0; replicas.len()])[k] = count as f64;
             }
         }
-    }
-    std::fs::write(path, out)
+        counts.into_iter().map(move |(size, c)| {
+            let m = Moments::of(c);
+            (t, size, Num(m.mean), Num(m.se))
+        })
+    });
+    write_csv(path, ["t", "size", "count_mean", "count_se"], rows)
 }
 
-/// Writes `ensemble.csv` (format in the module docs) from the per-replica
-/// samples, in replica order.
+/// One row of `ensemble.csv`: `t`, then `mean,se` (and `n` where the column
+/// may be undefined) of every column, then the number of replicas.
+struct EnsembleRow<'a> {
+    t: u64,
+    stats: &'a [(Column, Moments)],
+    replicas: usize,
+}
+
+impl serde::Serialize for EnsembleRow<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = serializer.serialize_seq(None)?;
+        seq.serialize_element(&self.t)?;
+        for (column, m) in self.stats {
+            seq.serialize_element(&Num(m.mean))?;
+            seq.serialize_element(&Num(m.se))?;
+            if column.may_be_undefined() {
+                seq.serialize_element(&m.n)?;
+            }
+        }
+        seq.serialize_element(&self.replicas)?;
+        seq.end()
+    }
+}
+
+/// Writes `ensemble.csv` (format in [`crate::io::records`]) from the
+/// per-replica samples, in replica order.
 pub fn write_ensemble_csv(path: &Path, replicas: &[Vec<Sample>]) -> io::Result<()> {
+    let mut header = vec!["t".to_string()];
+    for column in Column::ALL {
+        header.push(format!("{column}_mean"));
+        header.push(format!("{column}_se"));
+        if column.may_be_undefined() {
+            header.push(format!("{column}_n"));
+        }
+    }
+    header.push("replicas".to_string());
     let rows = ensemble_moments(replicas);
-    let mut out = String::new();
-    if let Some((_, first)) = rows.first() {
-        out.push('t');
-        for (name, _) in first {
-            write!(out, ",{name}_mean,{name}_se").expect("writing to a String");
-            if name.may_be_undefined() {
-                write!(out, ",{name}_n").expect("writing to a String");
-            }
-        }
-        out.push_str(",replicas\n");
-    }
-    for (t, stats) in &rows {
-        write!(out, "{t}").expect("writing to a String");
-        for (name, m) in stats {
-            write!(out, ",{},{}", m.mean, m.se).expect("writing to a String");
-            if name.may_be_undefined() {
-                write!(out, ",{}", m.n).expect("writing to a String");
-            }
-        }
-        writeln!(out, ",{}", replicas.len()).expect("writing to a String");
-    }
-    std::fs::write(path, out)
+    let rows = rows.iter().map(|(t, stats)| EnsembleRow {
+        t: *t,
+        stats,
+        replicas: replicas.len(),
+    });
+    write_csv(path, header, rows)
 }
 
 /// Contents of an ensemble's `ensemble.json`: what was run. It holds no
