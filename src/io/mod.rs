@@ -15,6 +15,7 @@
 pub mod checkpoint;
 pub mod files;
 pub mod fits;
+pub mod lock;
 pub mod plot;
 pub mod png;
 pub mod records;
