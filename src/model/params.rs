@@ -1,5 +1,6 @@
-//! Parameters of the model (MODEL.md's parameter table), their validation, and
-//! how they are read: defaults, then a TOML file, then `--set key=value`.
+//! Parameters of the model (docs/model.md's parameter table), their
+//! validation, and how they are read: defaults, then a TOML file, then
+//! `--set key=value`.
 //!
 //! Everything is parsed once here into typed values; the core never matches on
 //! a string. A value outside its valid range is an error that names the
@@ -8,9 +9,10 @@
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Meaning of "1st/2nd/3rd neighbours" in the energy (MODEL.md M3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Meaning of "1st/2nd/3rd neighbours" in the energy (docs/model.md M3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Neighbourhood {
     /// Chebyshev distance 1, 2, 3 (8, 16, 24 sites).
     Rings,
@@ -18,9 +20,10 @@ pub enum Neighbourhood {
     Shells,
 }
 
-/// Lattice edges (MODEL.md M1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Lattice edges (docs/model.md M1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Boundary {
     /// A torus.
     Periodic,
@@ -28,7 +31,7 @@ pub enum Boundary {
     Walls,
 }
 
-/// Initial placement (MODEL.md M2).
+/// Initial placement (docs/model.md M2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Deposition {
@@ -38,9 +41,10 @@ pub enum Deposition {
     NonTouching,
 }
 
-/// Visiting order inside a sweep (MODEL.md M5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Visiting order inside a sweep (docs/model.md M5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
 #[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Order {
     /// Cells in random order; a cluster acts at its first examined cell.
     Cells,
@@ -128,7 +132,7 @@ impl<'de> Deserialize<'de> for CriticalSize {
 /// `f64` (the engines' clocks).
 pub const MAX_T_MAX: u64 = 1 << 53;
 
-/// Every parameter of MODEL.md's table, validated.
+/// Every parameter of docs/model.md's table, validated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
@@ -188,7 +192,7 @@ pub enum ParamError {
     /// A value outside its valid range.
     #[error("{name} = {value} is out of range: {valid}")]
     OutOfRange {
-        /// Parameter name as in MODEL.md.
+        /// Parameter name as in docs/model.md.
         name: &'static str,
         /// The value given.
         value: String,
@@ -229,7 +233,7 @@ fn in_words(message: &str) -> String {
 }
 
 impl Params {
-    /// Checks every range of MODEL.md's table.
+    /// Checks every range of docs/model.md's table.
     pub fn validate(&self) -> Result<(), ParamError> {
         if self.l < 7 {
             return Err(out_of_range("L", self.l, "L >= 7"));
