@@ -11,7 +11,9 @@
 //! the connectivity veto decides most moves from the 8 sites around the
 //! moving cell in O(1) (a 256-entry table) and searches, from both sides at
 //! once, only when that local test cannot decide, so a search costs about the
-//! size of the smaller of the pieces it separates.
+//! size of the smaller of the pieces it separates. [`MooreFlood`] is the
+//! flood fill behind every other Moore-connectivity search (labelling here,
+//! the invariant check, the observables' walk): O(8) per node reached.
 
 use super::lattice::{DIRS, Lattice, NO_SITE};
 use indexmap::IndexSet;
@@ -149,7 +151,9 @@ impl Clusters {
             stamp: 0,
             queues: [VecDeque::new(), VecDeque::new()],
         };
-        let mut stack = Vec::new();
+        // Member lists in the order the flood claims the cells: the order of
+        // uniform cell picks, so it must not change.
+        let mut flood = MooreFlood::default();
         for start in 0..n as u32 {
             if c.cell_cluster[start as usize] != NONE {
                 continue;
@@ -157,20 +161,20 @@ impl Clusters {
             let id = c.members.len() as u32;
             let mut cells = vec![start];
             c.cell_cluster[start as usize] = id;
-            stack.push(start);
-            while let Some(cell) = stack.pop() {
-                for &nb in lattice.moore_row(c.cell_site[cell as usize]) {
-                    if nb == NO_SITE {
-                        continue;
-                    }
-                    let other = c.site_cell[nb as usize];
-                    if other != NONE && c.cell_cluster[other as usize] == NONE {
-                        c.cell_cluster[other as usize] = id;
+            let (site_cell, cell_cluster) = (&c.site_cell, &mut c.cell_cluster);
+            flood.fill(
+                sites[start as usize],
+                |s, d| lattice.neighbour(s, d),
+                |_, _, s| {
+                    let other = site_cell[s as usize];
+                    let join = other != NONE && cell_cluster[other as usize] == NONE;
+                    if join {
+                        cell_cluster[other as usize] = id;
                         cells.push(other);
-                        stack.push(other);
                     }
-                }
-            }
+                    join
+                },
+            );
             c.members.push(cells);
             c.alive.insert(id);
         }
@@ -506,8 +510,53 @@ impl Clusters {
     }
 }
 
-/// Moore-connected components of a set of sites, by brute force (tests and
-/// invariant checks). Returns a component label per input site.
+/// Depth-first flood fill over the eight Moore directions of [`DIRS`]: the
+/// one search for Moore-connected sets, whatever the nodes stand for
+/// (lattice sites in the cluster labelling of [`Clusters::new`] and in
+/// [`super::state::State::check_invariants`]; the cells of one cluster, in a
+/// local grid or a hash map, in the walk of the geometric observables).
+/// Keeps its stack between fills.
+///
+/// The veto's search (`Clusters::linked`) is not a fill: it grows two
+/// frontiers in turn, one node at a time, and stops as soon as they meet or
+/// one runs out, so that it costs about the smaller piece.
+#[derive(Clone, Debug, Default)]
+pub struct MooreFlood {
+    stack: Vec<u32>,
+}
+
+impl MooreFlood {
+    /// Floods from `start`, which the caller has already claimed (marked as
+    /// reached). Each claimed node, last claimed first, offers each neighbour
+    /// `to = neighbour(from, d)` that exists, for `d` in the order of
+    /// [`DIRS`], to `claim(from, d, to)`, which returns whether `to` joins;
+    /// it must mark `to` when it does, so that no node is claimed twice.
+    /// O(8 x claimed nodes) calls of `neighbour` and `claim`.
+    #[inline]
+    pub fn fill(
+        &mut self,
+        start: u32,
+        neighbour: impl Fn(u32, usize) -> Option<u32>,
+        mut claim: impl FnMut(u32, usize, u32) -> bool,
+    ) {
+        self.stack.clear();
+        self.stack.push(start);
+        while let Some(from) = self.stack.pop() {
+            for d in 0..DIRS.len() {
+                if let Some(to) = neighbour(from, d)
+                    && claim(from, d, to)
+                {
+                    self.stack.push(to);
+                }
+            }
+        }
+    }
+}
+
+/// Moore-connected components of a set of sites, by brute force: every pair
+/// is compared through [`Lattice::touching`], without neighbour tables or
+/// [`MooreFlood`], so tests use it as an independent reference. O(n^2).
+/// Returns a component label per input site.
 pub fn brute_components(lattice: &Lattice, sites: &[u32]) -> Vec<usize> {
     let n = sites.len();
     let mut label = vec![usize::MAX; n];

@@ -6,7 +6,7 @@
 //! n0^2) worst case through the energy rebuild) and reports the first
 //! mismatch; property tests and `--check-invariants` use it.
 
-use super::clusters::{Clusters, NONE};
+use super::clusters::{Clusters, MooreFlood, NONE};
 use super::deposit::{DepositError, deposit};
 use super::energy::EnergyField;
 use super::lattice::{Lattice, NO_SITE};
@@ -181,25 +181,23 @@ impl State {
             }
         }
         let mut seen = vec![false; sites.len()];
+        let mut flood = MooreFlood::default();
         for &id in c.alive() {
             let start = c.members(id)[0];
-            let mut stack = vec![start];
             seen[start as usize] = true;
             let mut reached = 1;
-            while let Some(cell) = stack.pop() {
-                for &nb in lat.moore_row(c.site_of(cell)) {
-                    if nb == NO_SITE {
-                        continue;
-                    }
-                    if let Some(o) = c.cell_at(nb)
-                        && !seen[o as usize]
-                    {
+            flood.fill(
+                c.site_of(start),
+                |s, d| lat.neighbour(s, d),
+                |_, _, s| match c.cell_at(s) {
+                    Some(o) if !seen[o as usize] => {
                         seen[o as usize] = true;
                         reached += 1;
-                        stack.push(o);
+                        true
                     }
-                }
-            }
+                    _ => false,
+                },
+            );
             if reached != c.size(id) {
                 return fail(format!(
                     "cluster {id} of size {} is not connected ({reached} reachable)",
