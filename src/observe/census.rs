@@ -18,7 +18,7 @@
 //! once (a cluster of n cells costs O(n log n), a single cell O(1); see
 //! [`super::geometry`]).
 
-use super::geometry::{ClusterShape, Geometry, cluster_shape};
+use super::geometry::{ClusterShape, cluster_shape};
 use crate::model::params::{CriticalSize, Params};
 use crate::model::state::State;
 
@@ -60,7 +60,6 @@ pub fn census(state: &State) -> Vec<Measured> {
 /// observable is independent of that order (see [`super::geometry`]).
 pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
     let c = &state.clusters;
-    let geom = Geometry::from(&state.lattice);
     let ids = c.id_bound();
     // start[id]..start[id + 1]: the sites of cluster id in `sites`.
     let mut start = vec![0u32; ids + 1];
@@ -87,7 +86,7 @@ pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
             id: id as u32,
             aggregate: is_aggregate(&state.params, n),
             mobile: crate::model::rates::mobile(state.params.n_c, n),
-            shape: cluster_shape(&geom, &sites[range]),
+            shape: cluster_shape(&state.lattice, &sites[range]),
         });
     }
 }
@@ -141,7 +140,6 @@ mod tests {
         let st = state(20, Boundary::Periodic, &cells, CriticalSize::Finite(10));
         let got = census(&st);
         assert_eq!(got.len(), 3);
-        let geom = Geometry::from(&st.lattice);
         for m in &got {
             let sites: Vec<u32> = st
                 .clusters
@@ -151,7 +149,7 @@ mod tests {
                 .collect();
             assert_eq!(
                 format!("{:?}", m.shape),
-                format!("{:?}", cluster_shape(&geom, &sites))
+                format!("{:?}", cluster_shape(&st.lattice, &sites))
             );
             assert_eq!(m.aggregate, m.shape.n >= 10);
             assert_eq!(m.mobile, m.shape.n < 10);
