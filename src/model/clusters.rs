@@ -436,19 +436,19 @@ impl Clusters {
         // One representative per local group.
         let mut groups: Vec<u32> = Vec::with_capacity(4);
         let mut seen = 0u32;
-        for i in 0..8 {
+        for (i, &rep) in reps.iter().enumerate() {
             if mask & (1 << i) == 0 || seen & (1 << i) != 0 {
                 continue;
             }
-            groups.push(reps[i]);
+            groups.push(rep);
             // Flood the ring group of i.
             let mut todo = 1u32 << i;
             while todo != 0 {
                 let j = todo.trailing_zeros() as usize;
                 todo &= todo - 1;
                 seen |= 1 << j;
-                for k in 0..8 {
-                    let (dx, dy) = (RING[j].0 - RING[k].0, RING[j].1 - RING[k].1);
+                for (k, ring_k) in RING.iter().enumerate() {
+                    let (dx, dy) = (RING[j].0 - ring_k.0, RING[j].1 - ring_k.1);
                     if mask & (1 << k) != 0
                         && seen & (1 << k) == 0
                         && dx.abs() <= 1
