@@ -14,7 +14,8 @@
 //!   seeds, different trajectories.
 
 use cellagg::engine::Simulation;
-use cellagg::engine::kmc::Kmc;
+use cellagg::engine::Engine;
+use cellagg::engine::kmc::KmcAttempts;
 use cellagg::engine::{AnyEngine, EngineKind, SimRng};
 use cellagg::model::clusters::brute_components;
 use cellagg::model::energy::brute_total_energy;
@@ -33,13 +34,15 @@ use std::ops::ControlFlow;
 enum Config {
     Sweep(Order),
     Kmc,
+    KmcAttempts,
 }
 
-const CONFIGS: [Config; 4] = [
+const CONFIGS: [Config; 5] = [
     Config::Sweep(Order::Cells),
     Config::Sweep(Order::Clusters),
     Config::Sweep(Order::Random),
     Config::Kmc,
+    Config::KmcAttempts,
 ];
 
 impl Config {
@@ -51,6 +54,7 @@ impl Config {
                 EngineKind::Sweep
             }
             Config::Kmc => EngineKind::Kmc,
+            Config::KmcAttempts => EngineKind::KmcAttempts,
         }
     }
 }
@@ -153,6 +157,11 @@ fn check_action(
         ));
     }
     let n = action.size;
+    // A cluster that cannot translate rolls rejection-free in `kmc`.
+    let immobile = match prev.params.n_c {
+        CriticalSize::Finite(n_c) => n as u64 >= n_c,
+        CriticalSize::Infinite => false,
+    } || prev.params.mu == 0.0;
     let moved: Vec<u32> = (0..pc.cells() as u32)
         .filter(|&cell| pc.site_of(cell) != c.site_of(cell))
         .collect();
@@ -180,7 +189,7 @@ fn check_action(
     };
     match action.outcome {
         Outcome::Stay => {
-            if kind == EngineKind::Kmc {
+            if kind != EngineKind::Sweep {
                 return Err("the event-driven engine simulated a certain stay-put".into());
             }
         }
@@ -196,6 +205,11 @@ fn check_action(
                     prev.params.n_c, prev.params.mu
                 ));
             }
+        }
+        Outcome::NoSite { .. } | Outcome::Rejected { .. } if kind == EngineKind::Kmc && immobile => {
+            return Err(format!(
+                "{action:?}: rejection-free rolling (M8.1) picked a move that changes nothing"
+            ));
         }
         Outcome::NoSite { cell } => {
             let from = rolling(cell)?;
@@ -224,9 +238,16 @@ fn check_action(
                 ));
             }
         }
-        Outcome::Rolled { cell, target, .. } => {
+        Outcome::Rolled {
+            cell,
+            from: recorded,
+            target,
+        } => {
             let from = rolling(cell)?;
             target_ok(from, target)?;
+            if recorded != from {
+                return Err(format!("{action:?}: the cell left {from}, not {recorded}"));
+            }
             if !brute_connected_after(prev, id, from, target) {
                 return Err(format!("{action:?}: the roll split the cluster"));
             }
@@ -382,7 +403,7 @@ fn act(
 /// The event-driven engine's rate catalogue against the state: every living
 /// cluster with a(n) > 0 is filed under its size, nothing else is filed,
 /// and the total rate is the sum of a(n).
-fn check_catalogue(kmc: &Kmc, state: &State) -> Result<(), String> {
+fn check_catalogue(kmc: &KmcAttempts, state: &State) -> Result<(), String> {
     let physics = Model::new(&state.params);
     let c = &state.clusters;
     let mut rate = 0.0;
@@ -460,8 +481,8 @@ fn run_checked(params: &Params, config: Config, limits: Limits) -> Result<usize,
                 return ControlFlow::Break(());
             }
             prev = state.clone();
-            // kmc stops after each event, so its catalogue is checked too.
-            if kind == EngineKind::Kmc || actions >= limits.max_actions {
+            // kmc stops after each event, so its bookkeeping is checked too.
+            if kind != EngineKind::Sweep || actions >= limits.max_actions {
                 ControlFlow::Break(())
             } else {
                 ControlFlow::Continue(())
@@ -474,8 +495,15 @@ fn run_checked(params: &Params, config: Config, limits: Limits) -> Result<usize,
         if kind == EngineKind::Sweep || done {
             check_state(&sim.state).map_err(|e| format!("after action {actions}: {e}"))?;
         }
-        if let AnyEngine::Kmc(kmc) = &sim.engine {
-            check_catalogue(kmc, &sim.state).map_err(|e| format!("after action {actions}: {e}"))?;
+        match &sim.engine {
+            // Every cell weight, the sum tree and both cluster groups
+            // recomputed from scratch, bit for bit.
+            AnyEngine::Kmc(kmc) => kmc
+                .check_invariants(&sim.state)
+                .map_err(|e| format!("after action {actions}: {e}"))?,
+            AnyEngine::KmcAttempts(kmc) => check_catalogue(kmc, &sim.state)
+                .map_err(|e| format!("after action {actions}: {e}"))?,
+            AnyEngine::Sweep(_) => {}
         }
         // Absorbing states skip the sweep; otherwise every living cluster
         // acted (or is the survivor of a merge with one that did).
@@ -507,7 +535,12 @@ fn small_system() -> impl Strategy<Value = Params> {
             Just(CriticalSize::Infinite),
             (1u64..=12).prop_map(CriticalSize::Finite)
         ],
-        prop_oneof![Just([3.0, 2.0, 1.0]), prop::array::uniform3(-4.0..4.0f64)],
+        prop_oneof![
+            Just([3.0, 2.0, 1.0]),
+            Just([2.0, 0.0, -1.0]),
+            Just([0.0, 0.0, 0.0]),
+            prop::array::uniform3(-4.0..4.0f64)
+        ],
         (any::<u64>(), 1u64..=40),
     )
         .prop_map(
@@ -576,6 +609,7 @@ invariant_tests! {
     invariants_after_every_action_sweep_clusters => Config::Sweep(Order::Clusters),
     invariants_after_every_action_sweep_random => Config::Sweep(Order::Random),
     invariants_after_every_action_kmc => Config::Kmc,
+    invariants_after_every_action_kmc_attempts => Config::KmcAttempts,
 }
 
 /// Fixed regression points beside the random ones: the full lattice, a
@@ -655,7 +689,9 @@ fn invariants_in_long_runs() {
                 n0: 180,
                 beta: 0.1,
                 boundary,
-                t_max: 300,
+                // Rejection-free rolling makes ten times fewer actions per
+                // sweep: a longer run reaches as many.
+                t_max: if config == Config::Kmc { 3000 } else { 300 },
                 seed: 17,
                 ..Params::default()
             };

@@ -10,6 +10,14 @@
 //! infinite n_c, repulsive weights). A refactoring must keep every one of
 //! them; a change that alters a trajectory on purpose regenerates the file
 //! in the same commit and says why.
+//!
+//! Since rejection-free rolling (docs/model.md M8.1) became the default
+//! `kmc`, the cases `*kmc-attempts*` pin the attempt-based event engine with
+//! the 2122cf3 files, and the cases `default-kmc`, `kmc-*` pin the default
+//! engine, written by it when it landed (the same law, other random
+//! numbers; the validation suite checks the law). With n_c = inf no cluster
+//! is immobile, so `kmc-walls-shells-ncinf` equals its attempts twin byte for
+//! byte.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

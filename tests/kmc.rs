@@ -9,7 +9,7 @@
 use cellagg::engine::Simulation;
 use cellagg::engine::catalogue::SizeClasses;
 use cellagg::engine::clock::{Clock, Poisson};
-use cellagg::engine::kmc::Kmc;
+use cellagg::engine::kmc::{Kmc, KmcAttempts};
 use cellagg::engine::select::Selection;
 use cellagg::engine::sweep::Sweep;
 use cellagg::engine::{Engine, EngineKind, SimRng, is_absorbing};
@@ -19,7 +19,7 @@ use cellagg::model::rules::{Action, Outcome};
 use cellagg::model::rules::{Model, Physics};
 use cellagg::model::state::State;
 use cellagg::run::driver::{self, RunEnd, RunOptions};
-use cellagg::validate::controls::{FixedWaitingTime, SizeBiasedPick};
+use cellagg::validate::controls::{DropEmptySiteFactor, FixedWaitingTime, IgnoreVeto, SizeBiasedPick};
 use cellagg::validate::stats::{MIN_EXPECTED, Summary, chi2_homogeneity};
 use proptest::prelude::*;
 use rand::SeedableRng;
@@ -198,10 +198,13 @@ fn key(a: &Action) -> Key {
     }
 }
 
-/// The first event of a fresh `kmc` engine from a copy of `state`.
+/// The first event of a fresh `kmc-attempts` engine (every cluster rolls by
+/// attempts: its jump chain is the random-order sweep's) from a copy of
+/// `state`.
 fn kmc_next<S: Selection>(state: &State, rng: &mut SimRng) -> Action {
     let mut s = state.clone();
-    let mut kmc = Kmc::<Model, S, Poisson>::with_parts(&s, 0.0, Model::new(&s.params), Poisson);
+    let mut kmc =
+        KmcAttempts::<Model, S, Poisson>::with_parts(&s, 0.0, Model::new(&s.params), Poisson);
     kmc.step(&mut s, rng)
         .expect("the fixed states have a positive total rate")
 }
@@ -236,6 +239,8 @@ fn jump_chain_p(rows: [&[Key]; 2]) -> (f64, usize) {
     (chi.p_value, columns)
 }
 
+/// The attempt-based event engine's jump chain is the random-order sweep's
+/// (M5, M8): every next action, null ones included, has the same law.
 #[test]
 fn jump_chain_equals_the_random_order_sweep() {
     const TRIALS: usize = 20_000;
@@ -294,11 +299,168 @@ fn jump_chain_equals_the_random_order_sweep() {
 }
 
 // ---------------------------------------------------------------------------
+// Rejection-free rolling (M8.1)
+// ---------------------------------------------------------------------------
+
+/// The fixed states with n_c = 3, so that their clusters of three or more
+/// cells cannot translate and roll rejection-free (the L-shape can be
+/// vetoed, the block has cells with no empty neighbour and rejected moves).
+fn immobile_states() -> Vec<(&'static str, State)> {
+    fixed_states()
+        .into_iter()
+        .map(|(name, mut state)| {
+            state.params.n_c = CriticalSize::Finite(3);
+            (name, state)
+        })
+        .collect()
+}
+
+/// The first action that changes the state, of a fresh engine built by
+/// `engine` from a copy of `state`, as a category: (cluster, outcome kind,
+/// cell or direction, target). Null events before it are skipped.
+fn next_change<E: Engine>(state: &State, engine: impl Fn(&State) -> E, rng: &mut SimRng) -> Key {
+    let mut s = state.clone();
+    let mut e = engine(&s);
+    let mut change = None;
+    e.advance(&mut s, rng, f64::INFINITY, &mut |_, a| {
+        if a.changed() {
+            change = Some(key(a));
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    change.expect("the fixed states can change")
+}
+
+/// The law of the next state change of the default `kmc` (rejection-free
+/// rolling for clusters that cannot translate) equals that of
+/// `kmc-attempts` conditioned on a change: chi-square homogeneity over the
+/// possible next states, at level ALPHA, in fixed states where both
+/// translations and rejection-free rolls (vetoable, with cells that have
+/// no empty neighbour) compete. Positive controls: the same test must reject
+/// weights without the factor 1/k_c, and rolls that ignore the veto.
+#[test]
+fn next_state_change_of_rejection_free_rolling_equals_attempts() {
+    const TRIALS: usize = 20_000;
+    for (i, (name, state)) in immobile_states().iter().enumerate() {
+        let model = Model::new(&state.params);
+        let weighted = state
+            .clusters
+            .alive()
+            .iter()
+            .filter(|&&id| model.p_move(state.clusters.size(id)) == 0.0)
+            .count();
+        assert!(weighted > 0, "{name}: no cluster rolls rejection-free");
+        let seed = 700 + 10 * i as u64;
+        // Each trial starts a copy of one prototype engine built for the
+        // state (building is the slow part; copies share their tables).
+        fn sample<E: Engine + Clone>(state: &State, seed: u64, proto: E) -> Vec<Key> {
+            let mut r = rng(seed);
+            (0..TRIALS)
+                .map(|_| next_change(state, |_| proto.clone(), &mut r))
+                .collect()
+        }
+        let m = Model::new(&state.params);
+        let attempts = sample(state, seed, KmcAttempts::new(state, 0.0));
+        let free = sample(state, seed + 1, Kmc::new(state, 0.0));
+        let no_k = sample(
+            state,
+            seed + 2,
+            Kmc::<_, SizeClasses, _>::with_parts(state, 0.0, DropEmptySiteFactor(m), Poisson),
+        );
+        let no_veto = sample(
+            state,
+            seed + 3,
+            Kmc::<_, SizeClasses, _>::with_parts(state, 0.0, IgnoreVeto(m), Poisson),
+        );
+        let (p, columns) = jump_chain_p([&attempts, &free]);
+        // Level ALPHA = 0.001, chi-square homogeneity over the next states.
+        assert!(
+            p > ALPHA,
+            "{name}: kmc's next state change differs from kmc-attempts' at alpha = {ALPHA}: p = {p:.3e}"
+        );
+        let (p_no_k, _) = jump_chain_p([&attempts, &no_k]);
+        assert!(
+            p_no_k <= ALPHA,
+            "{name}: weights without 1/k_c not rejected at alpha = {ALPHA}: p = {p_no_k:.3e}"
+        );
+        eprintln!(
+            "next change {name}: {columns} states, p = {p:.3}, control without 1/k_c: p = {p_no_k:.1e}"
+        );
+        // The veto matters only where a move can split a cluster (the
+        // L-shape of `periodic`).
+        if *name == "periodic" {
+            let (p_no_veto, _) = jump_chain_p([&attempts, &no_veto]);
+            assert!(
+                p_no_veto <= ALPHA,
+                "{name}: ignoring the veto not rejected at alpha = {ALPHA}: p = {p_no_veto:.3e}"
+            );
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 96,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+    /// After every event of the default `kmc`, every rejection-free weight,
+    /// the sum tree, the bitmap of weighted sites and both cluster groups
+    /// equal a recomputation from scratch, bit for bit (the check of
+    /// `--check-invariants`), on random small systems: both neighbourhoods
+    /// and boundaries, finite and infinite n_c, mu = 0 (every cluster
+    /// immobile), eps with zero and negative entries.
+    #[test]
+    fn rejection_free_weights_are_exact_after_every_event(
+        l in 7usize..13,
+        density in 0.05f64..0.6,
+        mu in prop_oneof![Just(0.0), Just(1.0), 0.0f64..1.0],
+        beta in prop_oneof![Just(0.0), 0.0f64..0.6, 0.6f64..3.0],
+        n_c in prop_oneof![Just(CriticalSize::Infinite), (1u64..8).prop_map(CriticalSize::Finite)],
+        eps in prop_oneof![
+            Just([3.0, 2.0, 1.0]),
+            Just([2.0, 0.0, -1.0]),
+            Just([0.0, 0.0, 0.0]),
+            prop::array::uniform3(-4.0f64..4.0)
+        ],
+        walls in any::<bool>(),
+        shells in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let params = Params {
+            l,
+            n0: ((density * (l * l) as f64) as usize).max(1),
+            mu,
+            beta,
+            n_c,
+            eps,
+            boundary: if walls { Boundary::Walls } else { Boundary::Periodic },
+            neighbourhood: if shells { Neighbourhood::Shells } else { Neighbourhood::Rings },
+            ..Params::default()
+        };
+        let mut rng = rng(seed);
+        let mut state = State::new(&params, &mut rng).expect("valid parameters");
+        let mut kmc = Kmc::new(&state, 0.0);
+        prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
+        for _ in 0..300 {
+            let Some(_) = kmc.step(&mut state, &mut rng) else {
+                prop_assert!(is_absorbing(&state, &Model::new(&state.params)));
+                break;
+            };
+            prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
+        }
+        prop_assert_eq!(state.check_invariants(), Ok(()));
+    }
+}
+
+// ---------------------------------------------------------------------------
 // Rate bookkeeping
 // ---------------------------------------------------------------------------
 
-/// The catalogue against a recomputation from scratch.
-fn check_catalogue(kmc: &Kmc, state: &State) -> Result<(), TestCaseError> {
+/// The attempt engine's catalogue against a recomputation from scratch.
+fn check_catalogue(kmc: &KmcAttempts, state: &State) -> Result<(), TestCaseError> {
     let c = &state.clusters;
     let physics = Model::new(&state.params);
     let fresh: f64 = c.alive().iter().map(|&id| physics.rate(c.size(id))).sum();
@@ -353,7 +515,7 @@ proptest! {
         };
         let mut rng = rng(seed);
         let mut state = State::new(&params, &mut rng).expect("valid parameters");
-        let mut kmc = Kmc::new(&state, 0.0);
+        let mut kmc = KmcAttempts::new(&state, 0.0);
         check_catalogue(&kmc, &state)?;
         for _ in 0..400 {
             let Some(_) = kmc.step(&mut state, &mut rng) else {
@@ -370,10 +532,12 @@ proptest! {
 // Diffusion of a single cell
 // ---------------------------------------------------------------------------
 
-/// Every engine: `kmc` and the sweep in each visiting order.
-fn engines() -> [(&'static str, EngineKind, Order); 4] {
+/// Every engine: both event-driven engines and the sweep in each visiting
+/// order.
+fn engines() -> [(&'static str, EngineKind, Order); 5] {
     [
         ("kmc", EngineKind::Kmc, Order::Cells),
+        ("kmc-attempts", EngineKind::KmcAttempts, Order::Cells),
         ("sweep/cells", EngineKind::Sweep, Order::Cells),
         ("sweep/clusters", EngineKind::Sweep, Order::Clusters),
         ("sweep/random", EngineKind::Sweep, Order::Random),

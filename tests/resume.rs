@@ -35,6 +35,7 @@ fn cases() -> Vec<(EngineKind, Params)> {
     };
     let mut v = Vec::new();
     v.push((EngineKind::Kmc, base.clone()));
+    v.push((EngineKind::KmcAttempts, base.clone()));
     for order in [Order::Cells, Order::Clusters, Order::Random] {
         v.push((
             EngineKind::Sweep,
@@ -190,20 +191,22 @@ fn a_cut_after_an_arbitrary_event_resumes_byte_identically() {
         )
         .unwrap();
         drop(series);
+        // Rejection-free kmc makes few events per sweep at this size.
+        let cut = if kind == EngineKind::Kmc { 5 } else { 37 };
         let mut n = 0;
         sim.advance_with(29.0, &mut |_, _| {
             n += 1;
-            if n == 37 {
+            if n == cut {
                 ControlFlow::Break(())
             } else {
                 ControlFlow::Continue(())
             }
         });
         assert!(
-            n >= 37 && sim.time() < 29.0,
-            "{name}: the cut happened before t = 29"
+            n >= cut && sim.time() < 29.0,
+            "{name}: the cut did not happen before t = 29 ({n} actions)"
         );
-        if kind == EngineKind::Kmc {
+        if kind != EngineKind::Sweep {
             assert!(
                 sim.time().fract() != 0.0,
                 "{name}: a kmc cut lies between sweeps"

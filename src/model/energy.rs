@@ -167,6 +167,16 @@ impl EnergyField {
         de
     }
 
+    /// The binding weights (eps1, eps2, eps3).
+    pub fn eps(&self) -> [f64; 3] {
+        self.eps
+    }
+
+    /// The neighbourhood of the kernel (M3).
+    pub fn neighbourhood(&self) -> Neighbourhood {
+        self.neighbourhood
+    }
+
     /// The number of kernel sites of each class (8, 16, 24 for `rings`;
     /// 4, 4, 4 for `shells`).
     pub fn class_sizes(&self) -> [usize; 3] {

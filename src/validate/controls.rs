@@ -62,6 +62,29 @@ impl Physics for IgnoreVeto {
     }
 }
 
+/// Rejection-free roll weights without the factor 1/k_c of the uniform
+/// target choice (M8.1): a cell with many empty neighbours rolls too often.
+#[derive(Clone, Copy, Debug)]
+pub struct DropEmptySiteFactor(pub Model);
+
+impl Physics for DropEmptySiteFactor {
+    fn p_move(&self, n: usize) -> f64 {
+        self.0.p_move(n)
+    }
+
+    fn p_roll_given_no_move(&self, n: usize) -> f64 {
+        self.0.p_roll_given_no_move(n)
+    }
+
+    fn stays_connected(&self, c: &mut Clusters, l: &Lattice, id: u32, from: u32, to: u32) -> bool {
+        c.stays_connected(l, id, from, to)
+    }
+
+    fn roll_weight(&self, _empty: usize, acceptances: f64) -> f64 {
+        acceptances
+    }
+}
+
 /// A deterministic waiting time 1/R instead of Exp(R) (M8).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FixedWaitingTime;
@@ -142,15 +165,18 @@ pub enum Control {
     IgnoreVeto,
     /// Clusters picked with probability proportional to n a(n).
     SizeBiasedPick,
+    /// Rejection-free roll weights without the factor 1/k_c.
+    DropEmptySiteFactor,
 }
 
 /// Every control, in report order.
-pub const CONTROLS: [Control; 5] = [
+pub const CONTROLS: [Control; 6] = [
     Control::FixedWaitingTime,
     Control::MobilityInverseSquare,
     Control::BetaScaled,
     Control::IgnoreVeto,
     Control::SizeBiasedPick,
+    Control::DropEmptySiteFactor,
 ];
 
 /// Factor applied to beta by [`Control::BetaScaled`].
@@ -168,6 +194,7 @@ impl Control {
             Control::BetaScaled => "beta-scaled-1.2",
             Control::IgnoreVeto => "ignore-veto",
             Control::SizeBiasedPick => "size-biased-pick",
+            Control::DropEmptySiteFactor => "drop-empty-site-factor",
         }
     }
 
@@ -180,6 +207,9 @@ impl Control {
             Control::IgnoreVeto => "kmc whose rolls ignore the connectivity veto (M7)",
             Control::SizeBiasedPick => {
                 "kmc picking clusters with probability proportional to n a(n)"
+            }
+            Control::DropEmptySiteFactor => {
+                "kmc whose rejection-free roll weights lack the factor 1/k_c (M8.1)"
             }
         }
     }
@@ -220,6 +250,12 @@ impl Control {
             )),
             Control::SizeBiasedPick => Box::new(Kmc::<_, SizeBiasedPick, _>::with_parts(
                 state, 0.0, model, Poisson,
+            )),
+            Control::DropEmptySiteFactor => Box::new(Kmc::<_, SizeClasses, _>::with_parts(
+                state,
+                0.0,
+                DropEmptySiteFactor(model),
+                Poisson,
             )),
         }
     }

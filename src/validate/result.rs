@@ -1,10 +1,12 @@
 //! Running a whole suite, and what it produced: every faithful comparison
 //! and every control comparison, with the verdict of the suite.
 //!
-//! For each case: one kmc ensemble (the candidate), one sweep ensemble per
-//! reference order, one ensemble per control of the case; then every
-//! (reference, candidate) comparison ([`compare::compare`]). Cost: that of
-//! the ensembles (see [`super::ensemble`]); the tests take milliseconds.
+//! For each case: one ensemble of each event-driven engine (the candidates:
+//! `kmc`, with rejection-free rolling, and `kmc-attempts`, see
+//! [`CANDIDATES`]), one sweep ensemble per reference order, one ensemble per
+//! control of the case; then every (reference, candidate) comparison
+//! ([`compare::compare`]). Cost: that of the ensembles (see
+//! [`super::ensemble`]); the tests take milliseconds.
 
 use super::compare::{self, Comparison, ControlSummary};
 use super::controls::CONTROLS;
@@ -13,6 +15,11 @@ use super::suite::{Agreement, Suite};
 use crate::engine::EngineKind;
 use crate::model::state::StateError;
 use std::time::Instant;
+
+/// The exact event-driven engines, each compared with every reference of
+/// every case. Both run on the same replica streams (`R..2R`): they are
+/// compared with the sweep, not with each other.
+pub const CANDIDATES: [EngineKind; 2] = [EngineKind::Kmc, EngineKind::KmcAttempts];
 
 /// Options of [`run_suite`].
 #[derive(Clone, Copy, Debug, Default)]
@@ -75,15 +82,19 @@ pub fn run_suite(
         let r = case.replicas;
         let reference_range = 0..r;
         let candidate_range = r..2 * r;
-        let kmc = run_ensemble(
-            "kmc",
-            &Candidate::Engine(EngineKind::Kmc),
-            &case.params,
-            case,
-            candidate_range.clone(),
-            opts.threads,
-        )?;
-        progress(&format!("{}: kmc ({:.1} s)", case.name, kmc.wall_seconds));
+        let mut candidates = Vec::new();
+        for kind in CANDIDATES {
+            let ensemble = run_ensemble(
+                kind.name(),
+                &Candidate::Engine(kind),
+                &case.params,
+                case,
+                candidate_range.clone(),
+                opts.threads,
+            )?;
+            progress(&format!("{}: {kind} ({:.1} s)", case.name, ensemble.wall_seconds));
+            candidates.push(ensemble);
+        }
         let mut strict_refs = Vec::new();
         for &(order, agreement) in &case.orders {
             let mut p = case.params.clone();
@@ -101,7 +112,9 @@ pub fn run_suite(
                 "{}: {} ({:.1} s)",
                 case.name, label, sweep.wall_seconds
             ));
-            comparisons.push(compare::compare(case, agreement, &sweep, &kmc, None, alpha));
+            for candidate in &candidates {
+                comparisons.push(compare::compare(case, agreement, &sweep, candidate, None, alpha));
+            }
             if agreement == Agreement::Strict {
                 strict_refs.push((sweep, agreement));
             }

@@ -141,7 +141,7 @@ pub struct Suite {
 impl Suite {
     /// Number of faithful (engine against engine) comparisons.
     pub fn faithful_comparisons(&self) -> usize {
-        self.cases.iter().map(|c| c.orders.len()).sum()
+        super::result::CANDIDATES.len() * self.cases.iter().map(|c| c.orders.len()).sum::<usize>()
     }
 
     /// Holm level inside one comparison: alpha / faithful comparisons.

@@ -49,7 +49,9 @@ use crate::model::params::Boundary;
 use crate::model::rates::acceptance;
 use crate::model::rules::Physics;
 use crate::model::state::{InvariantError, State};
+use crate::model::params::Neighbourhood;
 use rand::RngExt;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// Which clusters roll rejection-free (their cells carry weights) and which
 /// keep attempt-based rolling (M8 allows both; only the speed differs).
@@ -129,6 +131,28 @@ impl AcceptanceTable {
             zero,
             values,
         }
+    }
+
+    /// The table of `energy`'s weights and neighbourhood, built once per
+    /// process and shared (a pure function of them, so every engine with
+    /// the same parameters gets the same numbers; building one costs ~30 000
+    /// exponentials).
+    fn shared(energy: &EnergyField) -> Arc<AcceptanceTable> {
+        type Cache = Mutex<Vec<(([u64; 3], Neighbourhood), Arc<AcceptanceTable>)>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let key = (energy.eps().map(f64::to_bits), energy.neighbourhood());
+        let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+        let mut cache = cache.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, table)) = cache.iter().find(|(k, _)| *k == key) {
+            return Arc::clone(table);
+        }
+        let table = Arc::new(AcceptanceTable::new(energy));
+        // A long-lived process with ever new weights keeps a bounded cache.
+        if cache.len() >= 64 {
+            cache.remove(0);
+        }
+        cache.push((key, Arc::clone(&table)));
+        table
     }
 
     /// sum_k stride_k v_k.
@@ -223,7 +247,8 @@ pub struct RollWeights {
     /// Leaf c: the weight w_c of cell c (0 for cells of clusters that roll
     /// by attempts).
     tree: SumTree,
-    table: AcceptanceTable,
+    /// Shared by clones (an engine copied from a prototype).
+    table: Arc<AcceptanceTable>,
     /// For each Moore direction, the table key of the moving cell's own
     /// contribution to the field at that neighbour (1 in its class).
     own: [i32; 8],
@@ -242,7 +267,7 @@ impl RollWeights {
     /// The weights of every cell of `state` under `R`.
     pub fn build<P: Physics, R: Rolling>(state: &State, physics: &P) -> RollWeights {
         let energy = &state.energy;
-        let table = AcceptanceTable::new(energy);
+        let table = AcceptanceTable::shared(energy);
         let own = DIRS.map(|(dx, dy)| {
             let mut o = [0; 3];
             if let Some(k) = crate::model::energy::class_of(state.params.neighbourhood, dx, dy) {

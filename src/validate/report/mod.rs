@@ -143,11 +143,13 @@ mod tests {
         for name in ["summary.json", "tests.csv", "report.md"] {
             assert!(written.contains(&dir.path().join(name)), "{name}");
         }
-        // Figures: the comparison by time and by events, one per control.
+        // Figures: each candidate's comparison by time and by events, one
+        // per control.
         let pngs = written
             .iter()
             .filter(|p| p.extension().is_some_and(|e| e == "png"));
-        assert_eq!(pngs.count(), 4, "{written:?}");
+        let candidates = super::super::CANDIDATES.len();
+        assert_eq!(pngs.count(), 2 * candidates + 2, "{written:?}");
 
         let text = fs::read_to_string(dir.path().join("summary.json")).unwrap();
         let json: serde_json::Value = serde_json::from_str(&text).unwrap();
