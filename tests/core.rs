@@ -13,8 +13,8 @@
 //! - Reproducibility: same seed, same bytes (through the binary); different
 //!   seeds, different trajectories.
 
-use cellagg::engine::Simulation;
 use cellagg::engine::Engine;
+use cellagg::engine::Simulation;
 use cellagg::engine::kmc::KmcAttempts;
 use cellagg::engine::{AnyEngine, EngineKind, SimRng};
 use cellagg::model::clusters::brute_components;
@@ -206,7 +206,9 @@ fn check_action(
                 ));
             }
         }
-        Outcome::NoSite { .. } | Outcome::Rejected { .. } if kind == EngineKind::Kmc && immobile => {
+        Outcome::NoSite { .. } | Outcome::Rejected { .. }
+            if kind == EngineKind::Kmc && immobile =>
+        {
             return Err(format!(
                 "{action:?}: rejection-free rolling (M8.1) picked a move that changes nothing"
             ));

@@ -19,7 +19,9 @@ use cellagg::model::rules::{Action, Outcome};
 use cellagg::model::rules::{Model, Physics};
 use cellagg::model::state::State;
 use cellagg::run::driver::{self, RunEnd, RunOptions};
-use cellagg::validate::controls::{DropEmptySiteFactor, FixedWaitingTime, IgnoreVeto, SizeBiasedPick};
+use cellagg::validate::controls::{
+    DropEmptySiteFactor, FixedWaitingTime, IgnoreVeto, SizeBiasedPick,
+};
 use cellagg::validate::stats::{MIN_EXPECTED, Summary, chi2_homogeneity};
 use proptest::prelude::*;
 use rand::SeedableRng;

@@ -109,7 +109,7 @@ impl SumTree {
     /// `u` at or past the total (rounding) gives the last item of positive
     /// weight. `None` when every weight is 0.
     pub fn find(&self, mut u: f64) -> Option<usize> {
-        if !(self.total() > 0.0) {
+        if self.total().is_nan() || self.total() <= 0.0 {
             return None;
         }
         let mut n = 1;

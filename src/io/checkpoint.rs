@@ -594,7 +594,10 @@ mod tests {
     fn version_1_files_are_read_and_control_ones_refused() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/checkpoints");
         // Version 1's event-driven engine is today's kmc-attempts.
-        for (engine, kind) in [("kmc", EngineKind::KmcAttempts), ("sweep", EngineKind::Sweep)] {
+        for (engine, kind) in [
+            ("kmc", EngineKind::KmcAttempts),
+            ("sweep", EngineKind::Sweep),
+        ] {
             let bytes = std::fs::read(dir.join(format!("v1-{engine}.ckpt"))).unwrap();
             let ck = Checkpoint::decode(&bytes).unwrap();
             assert_eq!(ck.engine_kind(), kind);

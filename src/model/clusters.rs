@@ -383,16 +383,40 @@ impl Clusters {
     pub fn merge_touching(&mut self, lattice: &Lattice, id: u32, sites: &[u32]) -> Merge {
         let mut parts: Vec<u32> = Vec::new();
         for &s in sites {
-            for &nb in lattice.moore_row(s) {
-                if nb == NO_SITE {
-                    continue;
-                }
-                let other = self.cluster_at(nb);
-                if other != NONE && other != id && !parts.contains(&other) {
-                    parts.push(other);
-                }
+            self.touching(lattice, id, s, &mut parts);
+        }
+        self.merge_parts(id, parts)
+    }
+
+    /// [`Clusters::merge_touching`] with every cell of `id` (a cluster that
+    /// just translated), in member order.
+    pub fn merge_touching_all(&mut self, lattice: &Lattice, id: u32) -> Merge {
+        let mut parts: Vec<u32> = Vec::new();
+        for i in 0..self.members[id as usize].len() {
+            let s = self.cell_site[self.members[id as usize][i] as usize];
+            self.touching(lattice, id, s, &mut parts);
+        }
+        self.merge_parts(id, parts)
+    }
+
+    /// Adds to `parts` (once each) the clusters other than `id` that touch
+    /// site `s`.
+    #[inline]
+    fn touching(&self, lattice: &Lattice, id: u32, s: u32, parts: &mut Vec<u32>) {
+        for &nb in lattice.moore_row(s) {
+            if nb == NO_SITE {
+                continue;
+            }
+            let other = self.cluster_at(nb);
+            if other != NONE && other != id && !parts.contains(&other) {
+                parts.push(other);
             }
         }
+    }
+
+    /// Merges `id` with `parts` (distinct, in the order they were found):
+    /// everything goes into the largest part.
+    fn merge_parts(&mut self, id: u32, mut parts: Vec<u32>) -> Merge {
         if parts.is_empty() {
             return Merge {
                 survivor: id,

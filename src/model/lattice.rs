@@ -36,18 +36,41 @@ pub struct Lattice {
 impl Lattice {
     /// Builds the geometry and its neighbour table (O(L^2)).
     pub fn new(l: usize, boundary: Boundary) -> Lattice {
-        let mut lat = Lattice {
-            l,
-            boundary,
-            moore: Vec::with_capacity(8 * l * l),
+        let mut moore = vec![NO_SITE; 8 * l * l];
+        // The neighbouring coordinates of v (v - 1, v, v + 1) in 0..l:
+        // wrapped on the torus, u32::MAX past a wall.
+        let around = |v: usize| -> [u32; 3] {
+            let wrap = boundary == Boundary::Periodic;
+            let below = if v > 0 {
+                v as u32 - 1
+            } else if wrap {
+                l as u32 - 1
+            } else {
+                u32::MAX
+            };
+            let above = if v + 1 < l {
+                v as u32 + 1
+            } else if wrap {
+                0
+            } else {
+                u32::MAX
+            };
+            [below, v as u32, above]
         };
-        for s in 0..(l * l) as u32 {
-            for &(dx, dy) in &DIRS {
-                let n = lat.offset(s, dx, dy).unwrap_or(NO_SITE);
-                lat.moore.push(n);
+        let offsets = DIRS.map(|(dx, dy)| ((dx + 1) as usize, (dy + 1) as usize));
+        for y in 0..l {
+            let ys = around(y);
+            for x in 0..l {
+                let xs = around(x);
+                let row = &mut moore[8 * (y * l + x)..8 * (y * l + x) + 8];
+                for (slot, &(i, j)) in row.iter_mut().zip(&offsets) {
+                    if xs[i] != u32::MAX && ys[j] != u32::MAX {
+                        *slot = ys[j] * l as u32 + xs[i];
+                    }
+                }
             }
         }
-        lat
+        Lattice { l, boundary, moore }
     }
 
     /// Side length L.

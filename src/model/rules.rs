@@ -290,12 +290,11 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
         counters,
         ..
     } = state;
-    let cells = clusters.members(id).to_vec();
     // On the torus every direction is free (distinct clusters never touch).
     let dir = match lattice.boundary() {
         Boundary::Periodic => rng.random_range(0..8u8),
         Boundary::Walls => {
-            let (k, allowed) = directions_inside_walls(lattice, clusters, &cells);
+            let (k, allowed) = directions_inside_walls(lattice, clusters, clusters.members(id));
             if k == 0 {
                 counters.moves_blocked += 1;
                 return (Outcome::Blocked, no_merge(id));
@@ -303,21 +302,24 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
             allowed[rng.random_range(0..k)]
         }
     };
-    for &cell in &cells {
+    // Every cell leaves before any arrives (a cell may move onto the old
+    // site of another); membership does not change meanwhile.
+    let n = clusters.size(id);
+    for i in 0..n {
+        let cell = clusters.members(id)[i];
         energy.remove(lattice, clusters.site_of(cell));
         clusters.lift(cell);
     }
-    let mut new_sites = Vec::with_capacity(cells.len());
-    for &cell in &cells {
+    for i in 0..n {
+        let cell = clusters.members(id)[i];
         let to = lattice
             .neighbour(clusters.site_of(cell), dir as usize)
             .expect("direction checked against the walls");
         clusters.put(cell, to);
         energy.add(lattice, to);
-        new_sites.push(to);
     }
     counters.moves += 1;
-    let merge = clusters.merge_touching(lattice, id, &new_sites);
+    let merge = clusters.merge_touching_all(lattice, id);
     (Outcome::Moved { dir }, merge)
 }
 

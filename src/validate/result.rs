@@ -92,7 +92,10 @@ pub fn run_suite(
                 candidate_range.clone(),
                 opts.threads,
             )?;
-            progress(&format!("{}: {kind} ({:.1} s)", case.name, ensemble.wall_seconds));
+            progress(&format!(
+                "{}: {kind} ({:.1} s)",
+                case.name, ensemble.wall_seconds
+            ));
             candidates.push(ensemble);
         }
         let mut strict_refs = Vec::new();
@@ -113,7 +116,9 @@ pub fn run_suite(
                 case.name, label, sweep.wall_seconds
             ));
             for candidate in &candidates {
-                comparisons.push(compare::compare(case, agreement, &sweep, candidate, None, alpha));
+                comparisons.push(compare::compare(
+                    case, agreement, &sweep, candidate, None, alpha,
+                ));
             }
             if agreement == Agreement::Strict {
                 strict_refs.push((sweep, agreement));

@@ -45,8 +45,8 @@ use crate::model::rules::{Action, Model, Outcome, Physics, perform, perform_roll
 use crate::model::state::{InvariantError, State};
 use rand::RngExt;
 use std::ops::ControlFlow;
-pub use weights::{AllRolling, Attempts, Immobile, Rolling};
 use weights::RollWeights;
+pub use weights::{AllRolling, Attempts, Immobile, Rolling};
 
 /// The event-driven engine (see the module docs).
 #[derive(Clone, Debug)]
@@ -125,7 +125,8 @@ impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
         kmc.attempts = attempts;
         kmc.movers = movers;
         kmc.next_event = next_event;
-        kmc.check_filing(state).map_err(|e| RestoreError::State(e.0))?;
+        kmc.check_filing(state)
+            .map_err(|e| RestoreError::State(e.0))?;
         Ok(kmc)
     }
 
@@ -217,11 +218,21 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         let c = &state.clusters;
         let physics = &self.physics;
         let weighted = |id: u32| R::weighted(physics, c.size(id));
-        check_group(state, "attempt", &self.attempts, |id| !weighted(id), |n| physics.rate(n))?;
-        check_group(state, "mover", &self.movers, weighted, |n| physics.p_move(n))?;
+        check_group(
+            state,
+            "attempt",
+            &self.attempts,
+            |id| !weighted(id),
+            |n| physics.rate(n),
+        )?;
+        check_group(state, "mover", &self.movers, weighted, |n| {
+            physics.p_move(n)
+        })?;
         for &id in c.alive() {
             if self.weighted[id as usize] != weighted(id) {
-                return Err(InvariantError(format!("cluster {id} has the wrong rolling mode")));
+                return Err(InvariantError(format!(
+                    "cluster {id} has the wrong rolling mode"
+                )));
             }
         }
         let count = self.weighted.iter().filter(|&&w| w).count();
@@ -237,9 +248,13 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
     /// Performs one event at the current time; `None` when the total rate
     /// is zero.
     pub fn step(&mut self, state: &mut State, rng: &mut SimRng) -> Option<Action> {
-        let (a, m, w) = (self.attempts.total(), self.movers.total(), self.rolls.total());
+        let (a, m, w) = (
+            self.attempts.total(),
+            self.movers.total(),
+            self.rolls.total(),
+        );
         let total = a + m + w;
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return None;
         }
         let u = rng.random::<f64>() * total;
@@ -310,10 +325,7 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
                         self.rolls.reach(state.clusters.site_of(c));
                     }
                 }
-                for i in 0..self.moved.len() {
-                    let to = state.clusters.site_of(self.moved[i]);
-                    self.rolls.touch(state, from(to), to);
-                }
+                self.rolls.touch_translated(state, &self.moved, from);
             }
             _ => {}
         }
@@ -346,10 +358,15 @@ fn check_group<S: Selection>(
         }
         let n = c.size(id);
         if key != n || !wants(id) {
-            return fail(format!("cluster {id} of size {n} filed as {group} under size {key}"));
+            return fail(format!(
+                "cluster {id} of size {n} filed as {group} under size {key}"
+            ));
         }
         if w.to_bits() != weight(n).to_bits() {
-            return fail(format!("{group} size class {n} has rate {w}, recomputed {}", weight(n)));
+            return fail(format!(
+                "{group} size class {n} has rate {w}, recomputed {}",
+                weight(n)
+            ));
         }
     }
     let expected = c.alive().iter().filter(|&&id| wants(id)).count();
@@ -363,7 +380,10 @@ fn check_group<S: Selection>(
                 "cluster {id} of size {} and positive rate is not filed as {group}",
                 c.size(*id)
             ),
-            None => format!("{} clusters filed as {group}, {expected} expected", filed.len()),
+            None => format!(
+                "{} clusters filed as {group}, {expected} expected",
+                filed.len()
+            ),
         });
     }
     Ok(())

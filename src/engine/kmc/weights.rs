@@ -43,13 +43,13 @@
 use super::super::SimRng;
 use super::super::tree::SumTree;
 use crate::model::clusters::NONE;
-use crate::model::lattice::{DIRS, NO_SITE};
 use crate::model::energy::EnergyField;
+use crate::model::lattice::{DIRS, NO_SITE};
 use crate::model::params::Boundary;
+use crate::model::params::Neighbourhood;
 use crate::model::rates::acceptance;
 use crate::model::rules::Physics;
 use crate::model::state::{InvariantError, State};
-use crate::model::params::Neighbourhood;
 use rand::RngExt;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -168,28 +168,36 @@ impl AcceptanceTable {
     }
 }
 
-/// One bit per site, rows padded to whole 64-bit words.
+/// One bit per site, in tiles of 8 x 8 sites, one 64-bit word per tile
+/// (bit 8 r + c for row r and column c of the tile; the last tiles of a row
+/// or column are partial when L is not a multiple of 8). A window of the
+/// weights' reach is covered by at most 3 x 3 tiles, so a window with no
+/// marked site, the common case of a translation far from every
+/// rejection-free cluster, costs a few word loads.
 #[derive(Clone, Debug)]
-struct SiteBits {
+struct TileBits {
     side: usize,
-    words_per_row: usize,
+    tiles_per_row: usize,
     words: Vec<u64>,
 }
 
-impl SiteBits {
-    fn new(side: usize) -> SiteBits {
-        let words_per_row = side.div_ceil(64);
-        SiteBits {
+impl TileBits {
+    fn new(side: usize) -> TileBits {
+        let tiles_per_row = side.div_ceil(8);
+        TileBits {
             side,
-            words_per_row,
-            words: vec![0; words_per_row * side],
+            tiles_per_row,
+            words: vec![0; tiles_per_row * tiles_per_row],
         }
     }
 
     #[inline]
     fn index(&self, s: u32) -> (usize, u64) {
         let (y, x) = (s as usize / self.side, s as usize % self.side);
-        (y * self.words_per_row + x / 64, 1 << (x % 64))
+        (
+            (y / 8) * self.tiles_per_row + x / 8,
+            1 << ((y % 8) * 8 + x % 8),
+        )
     }
 
     #[inline]
@@ -208,23 +216,69 @@ impl SiteBits {
         self.words[w] & bit != 0
     }
 
-    /// Calls `f(site)` for every set bit of row `y` in columns `lo..=hi`.
-    #[inline]
-    fn for_each_in_row(&self, y: usize, lo: i32, hi: i32, mut f: impl FnMut(u32)) {
-        if lo > hi {
-            return;
+    /// The ranges of `0..side` that the unwrapped coordinates `lo..=hi`
+    /// cover: wrapped on the torus (two ranges across the seam, the whole
+    /// side when the window is as wide), clipped by walls.
+    fn ranges(&self, lo: i32, hi: i32, periodic: bool) -> [(usize, usize); 2] {
+        let l = self.side as i32;
+        let none = (1, 0);
+        if hi - lo + 1 >= l {
+            return [(0, self.side - 1), none];
         }
-        let (lo, hi) = (lo as usize, hi as usize);
-        let row = y * self.words_per_row;
-        for w in lo / 64..=hi / 64 {
-            let mut bits = self.words[row + w];
-            let first = (w * 64).max(lo) - w * 64;
-            let last = (w * 64 + 63).min(hi) - w * 64;
-            bits &= (!0u64 << first) & (!0u64 >> (63 - last));
-            while bits != 0 {
-                let x = w * 64 + bits.trailing_zeros() as usize;
-                f((y * self.side + x) as u32);
-                bits &= bits - 1;
+        if !periodic {
+            let (lo, hi) = (lo.max(0), hi.min(l - 1));
+            return if lo > hi {
+                [none, none]
+            } else {
+                [(lo as usize, hi as usize), none]
+            };
+        }
+        let (lo, hi) = (lo.rem_euclid(l) as usize, hi.rem_euclid(l) as usize);
+        if lo <= hi {
+            [(lo, hi), none]
+        } else {
+            [(lo, self.side - 1), (0, hi)]
+        }
+    }
+
+    /// Calls `f(site)` for every marked site in the window of unwrapped
+    /// columns `x_lo..=x_hi` and rows `y_lo..=y_hi`, each site once.
+    #[inline]
+    fn for_each_in(
+        &self,
+        [x_lo, x_hi, y_lo, y_hi]: [i32; 4],
+        periodic: bool,
+        mut f: impl FnMut(u32),
+    ) {
+        let xs = self.ranges(x_lo, x_hi, periodic);
+        let ys = self.ranges(y_lo, y_hi, periodic);
+        for &(y0, y1) in &ys {
+            if y0 > y1 {
+                continue;
+            }
+            for ty in y0 / 8..=y1 / 8 {
+                // Rows of this tile inside y0..=y1, as a mask of whole bytes.
+                let r0 = y0.max(ty * 8) - ty * 8;
+                let r1 = y1.min(ty * 8 + 7) - ty * 8;
+                let rows = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
+                for &(x0, x1) in &xs {
+                    if x0 > x1 {
+                        continue;
+                    }
+                    for tx in x0 / 8..=x1 / 8 {
+                        let c0 = x0.max(tx * 8) - tx * 8;
+                        let c1 = x1.min(tx * 8 + 7) - tx * 8;
+                        let columns =
+                            ((0xFFu64 << c0) & (0xFFu64 >> (7 - c1))) * 0x0101_0101_0101_0101;
+                        let mut bits = self.words[ty * self.tiles_per_row + tx] & rows & columns;
+                        while bits != 0 {
+                            let b = bits.trailing_zeros() as usize;
+                            let (y, x) = (ty * 8 + b / 8, tx * 8 + b % 8);
+                            f((y * self.side + x) as u32);
+                            bits &= bits - 1;
+                        }
+                    }
+                }
             }
         }
     }
@@ -255,7 +309,7 @@ pub struct RollWeights {
     /// How far from a changed site weights may change: reach + 1.
     radius: i32,
     /// The sites of the cells of rejection-free clusters.
-    sites: SiteBits,
+    sites: TileBits,
     /// Marked cells, and the stamp that dedups them.
     dirty: Vec<u32>,
     mark: Vec<u32>,
@@ -280,7 +334,7 @@ impl RollWeights {
             table,
             own,
             radius: energy.reach() + 1,
-            sites: SiteBits::new(state.lattice.side()),
+            sites: TileBits::new(state.lattice.side()),
             dirty: Vec::new(),
             mark: vec![0; state.clusters.cells()],
             stamp: 0,
@@ -343,8 +397,7 @@ impl RollWeights {
             .expect("a Moore row has 8 sites");
         let mut empty = 0;
         let mut sum = 0.0;
-        for d in 0..8 {
-            let s = ring[d];
+        for (d, &s) in ring.iter().enumerate() {
             if s == NO_SITE || cells[s as usize] != NONE {
                 continue;
             }
@@ -405,59 +458,55 @@ impl RollWeights {
     /// of their sites, a word per 64 sites of a row, so empty sites and
     /// cells of attempt-rolling clusters cost nothing.
     pub fn touch(&mut self, state: &State, a: u32, b: u32) {
-        let lattice = &state.lattice;
-        let [x_lo, x_hi, y_lo, y_hi] = self.window(lattice, a, b);
-        let l = lattice.side() as i32;
-        let periodic = lattice.boundary() == Boundary::Periodic;
-        // The window's columns as at most two ranges of 0..L; on a lattice
-        // narrower than the window, the whole row (each cell once).
-        let mut ranges = [(0, -1); 2];
-        if x_hi - x_lo + 1 >= l {
-            ranges[0] = (0, l - 1);
-        } else if periodic {
-            let (lo, hi) = (x_lo.rem_euclid(l), x_hi.rem_euclid(l));
-            if lo <= hi {
-                ranges[0] = (lo, hi);
-            } else {
-                ranges = [(lo, l - 1), (0, hi)];
-            }
-        } else {
-            ranges[0] = (x_lo.max(0), x_hi.min(l - 1));
-        }
-        let rows = if y_hi - y_lo + 1 >= l {
-            (0, l - 1)
-        } else {
-            (y_lo, y_hi)
-        };
+        let window = self.window(&state.lattice, a, b);
+        self.touch_rect(state, window);
+    }
+
+    /// Marks every cell of a rejection-free cluster in the window of
+    /// unwrapped columns `x_lo..=x_hi` and rows `y_lo..=y_hi` (wrapped on
+    /// the torus, clipped by walls).
+    fn touch_rect(&mut self, state: &State, window: [i32; 4]) {
+        let periodic = state.lattice.boundary() == Boundary::Periodic;
         let cells = state.clusters.site_cells();
-        let mut dirty = std::mem::take(&mut self.dirty);
-        for y in rows.0..=rows.1 {
-            // |y| < 2 L: one correction wraps it.
-            let y = if y < 0 {
-                if !periodic {
-                    continue;
-                }
-                y + l
-            } else if y >= l {
-                if !periodic {
-                    continue;
-                }
-                y - l
-            } else {
-                y
-            };
-            for &(lo, hi) in &ranges {
-                self.sites.for_each_in_row(y as usize, lo, hi, |s| {
-                    let c = cells[s as usize];
-                    let m = &mut self.mark[c as usize];
-                    if *m != self.stamp.wrapping_add(1) {
-                        *m = self.stamp.wrapping_add(1);
-                        dirty.push(c);
-                    }
-                });
+        let (sites, mark, dirty) = (&self.sites, &mut self.mark, &mut self.dirty);
+        let stamp = self.stamp.wrapping_add(1);
+        sites.for_each_in(window, periodic, |s| {
+            let c = cells[s as usize];
+            let m = &mut mark[c as usize];
+            if *m != stamp {
+                *m = stamp;
+                dirty.push(c);
             }
+        });
+    }
+
+    /// Marks every cell of a rejection-free cluster within reach + 1 of a
+    /// site left or reached by the cells `moved` of a cluster just
+    /// translated by one site (`from(site)` gives a cell's former site). The
+    /// common case, a small cluster far from every rejection-free one, is
+    /// dismissed from its bounding box and the block counts.
+    pub fn touch_translated(&mut self, state: &State, moved: &[u32], from: impl Fn(u32) -> u32) {
+        let (lattice, clusters) = (&state.lattice, &state.clusters);
+        let l = lattice.side() as i32;
+        let (mut x0, mut x1, mut y0, mut y1) = (i32::MAX, i32::MIN, i32::MAX, i32::MIN);
+        for &c in moved {
+            let (x, y) = lattice.xy(clusters.site_of(c));
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
         }
-        self.dirty = dirty;
+        // The box of the new sites, grown by one for the old ones and by
+        // reach + 1 for the weights they change, covers every window (and a
+        // few sites more: recomputing a weight that did not change is
+        // harmless). A cluster across a periodic seam has a box as wide as
+        // the lattice: then the per-cell windows decide.
+        let r = self.radius + 1;
+        if 2 * (x1 - x0) < l && 2 * (y1 - y0) < l {
+            self.touch_rect(state, [x0 - r, x1 + r, y0 - r, y1 + r]);
+            return;
+        }
+        for &c in moved {
+            let to = clusters.site_of(c);
+            self.touch(state, from(to), to);
+        }
     }
 
     /// Records that a cell of a rejection-free cluster left site `s`.
