@@ -9,6 +9,7 @@ mod progress;
 mod records;
 mod resume;
 mod run;
+mod scan;
 mod session;
 mod snapshot;
 
@@ -40,6 +41,9 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Picture the lattice saved in checkpoints (PNG).
     Snapshot(snapshot::SnapshotArgs),
+    /// Parameter scans: run a grid of ensembles here, as shards or as a
+    /// Slurm array, and merge them into one table.
+    Scan(scan::ScanArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -57,5 +61,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Fit(args) => fit::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Snapshot(args) => snapshot::run(args),
+        Command::Scan(args) => scan::run(args),
     }
 }

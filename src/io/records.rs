@@ -57,12 +57,6 @@ pub fn push_size_rows(out: &mut String, t: u64, hist: &[(usize, usize)]) {
 /// Header of `sizes.csv`.
 pub const SIZES_HEADER: &str = "t,size,count";
 
-/// Writes `sizes.csv` from in-memory histograms.
-pub fn write_sizes_csv(path: &Path, sizes: &[(u64, Histogram)]) -> io::Result<()> {
-    let rows = sizes.iter().flat_map(|(t, hist)| size_rows(*t, hist));
-    write_csv(path, SIZES_HEADER.split(','), rows)
-}
-
 /// Header of a `clusters-<t>.csv` table, in the order of the rows'
 /// fields.
 const CLUSTER_TABLE_HEADER: [&str; 14] = [
@@ -148,15 +142,12 @@ mod tests {
     #[test]
     fn tables_have_their_header_even_when_empty() {
         let dir = tempfile::tempdir().unwrap();
-        let sizes = dir.path().join("sizes.csv");
-        write_sizes_csv(&sizes, &[(0, vec![(1, 4)]), (10, vec![(1, 2), (2, 1)])]).unwrap();
-        assert_eq!(
-            std::fs::read_to_string(&sizes).unwrap(),
-            "t,size,count\n0,1,4\n10,1,2\n10,2,1\n"
-        );
-        let mut rows = String::new();
-        push_size_rows(&mut rows, 7, &[(3, 1)]);
-        assert_eq!(rows, "7,3,1\n");
+        let mut rows = format!("{SIZES_HEADER}\n");
+        push_size_rows(&mut rows, 0, &[(1, 4)]);
+        push_size_rows(&mut rows, 10, &[(1, 2), (2, 1)]);
+        assert_eq!(rows, "t,size,count\n0,1,4\n10,1,2\n10,2,1\n");
+        push_size_rows(&mut rows, 7, &[]);
+        assert!(rows.ends_with("10,2,1\n"));
         let table = dir.path().join("clusters-0.csv");
         write_cluster_table(&table, &[]).unwrap();
         assert_eq!(

@@ -1,5 +1,6 @@
 //! CSV tables, through the csv crate and serde: one reader of named numeric
-//! columns ([`Table`]) and one writer of serde rows ([`write_csv`],
+//! columns ([`Table`]), its typed form for files the crate wrote itself
+//! ([`read_rows`]), and one writer of serde rows ([`write_csv`],
 //! [`csv_text`]). Every CSV file the crate reads goes through [`Table`];
 //! every one it writes goes through the writer, except `timeseries.csv`,
 //! which [`crate::observe::series::CsvSeries`] streams row by row.
@@ -136,6 +137,26 @@ impl Table {
     }
 }
 
+/// Reads the CSV file at `path` (header row first) as typed rows: a struct
+/// takes its fields from the columns of the same names, a tuple the cells
+/// in order. For files this crate wrote (a replica's `timeseries.csv` read
+/// back into [`crate::observe::series::Sample`]s): numbers are read as
+/// [`Table`] reads them, so `NaN` and `inf` come back, and every number the
+/// writer wrote reads back to the same value.
+pub fn read_rows<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>, TableError> {
+    let csv_err = |source| TableError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(csv_err)?
+        .deserialize()
+        .map(|row| row.map_err(csv_err))
+        .collect()
+}
+
 /// A number written as Rust's `Display` writes it (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Num(pub f64);
@@ -251,5 +272,12 @@ mod tests {
         assert_eq!(table.column("x").unwrap()[2], 1e-7);
         assert_eq!(csv_text([(7u64, 3usize, 2usize)]), "7,3,2\n");
         assert_eq!(csv_text(Vec::<(u64, u64)>::new()), "");
+        let typed: Vec<(u64, f64, Option<f64>)> = read_rows(&path).unwrap();
+        assert_eq!(typed[0], (1, 1.0, Some(0.1 + 0.2)));
+        assert!(typed[1].1.is_nan() && typed[1].2.is_none());
+        let bad = dir.path().join("bad.csv");
+        std::fs::write(&bad, "t,x\n1,one\n").unwrap();
+        let err = read_rows::<(u64, f64)>(&bad).unwrap_err();
+        assert!(err.to_string().contains("bad.csv"), "{err}");
     }
 }

@@ -4,28 +4,59 @@
 //! Replica k uses the k-th `jump()` of the seed's stream
 //! ([`crate::engine::replica_stream`]), so its trajectory depends only on
 //! (parameters, engine, k): results are identical for any number of threads.
-//! [`run_replica`] is the one replica runner (the `ensemble` command and the
-//! validation suite both use it); [`par_replicas`] runs many in parallel and
-//! returns them in replica order.
+//! [`run_replica_with`] is the one replica runner (the `ensemble` and `scan`
+//! commands through [`crate::run::replicas`], and the validation suite
+//! through [`run_replica`]); [`par_replicas`] runs many in parallel and
+//! returns them in replica order, on at most [`cap_threads`] threads.
 
 use crate::engine::{Engine, Simulation};
 use crate::io::records::Histogram;
 use crate::io::table::{Num, write_csv};
 use crate::observe::series::{Column, Sample};
-use crate::run::driver::{self, Observer, RunOptions};
+use crate::run::driver::{self, Observer, RunEnd, RunOptions};
+use crate::run::session::Status;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::io;
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
-/// Runs `replica(k)` for every k in `replicas` on `threads` threads (0 =
-/// rayon's default) and returns the results in replica order, whatever the
-/// number of threads.
+/// The number of worker threads for `replicas` replicas when `requested`
+/// were asked for (0 = one per core): at most one per replica and one per
+/// core (more only cost memory and start-up time), at least one. The note
+/// says why, when fewer than `requested` are used.
+pub fn cap_threads(requested: usize, replicas: u64) -> (usize, Option<String>) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let wanted = if requested == 0 { cores } else { requested };
+    let threads = wanted
+        .min(cores)
+        .min(usize::try_from(replicas).unwrap_or(usize::MAX))
+        .max(1);
+    let note = (requested > threads).then(|| {
+        format!(
+            "--threads {requested} capped to {threads} ({replicas} replica{} to run, {cores} \
+             core{})",
+            if replicas == 1 { "" } else { "s" },
+            if cores == 1 { "" } else { "s" }
+        )
+    });
+    (threads, note)
+}
+
+/// Runs `replica(k)` for every k in `replicas` and returns the results in
+/// replica order, whatever the number of threads. `threads` = 0 runs them
+/// in the current rayon pool (the global one, one thread per core, unless
+/// the caller installed another: how a scan runs the replicas of many tasks
+/// in one pool); otherwise in a pool of [`cap_threads`] threads.
 pub fn par_replicas<T: Send>(
     replicas: std::ops::Range<u64>,
     threads: usize,
     replica: impl Fn(u64) -> T + Sync + Send,
 ) -> Vec<T> {
+    if threads == 0 {
+        return replicas.into_par_iter().map(&replica).collect();
+    }
+    let (threads, _) = cap_threads(threads, replicas.end.saturating_sub(replicas.start));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -33,33 +64,64 @@ pub fn par_replicas<T: Send>(
     pool.install(|| replicas.into_par_iter().map(&replica).collect())
 }
 
+/// How [`run_replica_with`] runs a replica besides sampling.
+#[derive(Default)]
+pub struct ReplicaOptions<'a> {
+    /// Called with the sweeps advanced since its previous call (about 50
+    /// calls over the run), so one bar can follow a whole ensemble.
+    pub progress: Option<&'a dyn Fn(f64)>,
+    /// Set (by a signal handler) to stop at the engine's next safe point.
+    pub stop: Option<&'a AtomicBool>,
+    /// The simulation continues a checkpoint: no sample at its current
+    /// time (the interrupted run took it).
+    pub resumed: bool,
+}
+
+/// The one replica runner: runs `sim` from its current time through the
+/// sample times `times` with `observers` (the sample at t = 0 included for
+/// a fresh replica), stopping early at a safe point when `opts.stop` is set
+/// ([`RunEnd::Interrupted`]; the simulation can then be checkpointed and
+/// continued exactly). No periodic checkpoints, no invariant checks.
+pub fn run_replica_with<E: Engine>(
+    sim: &mut Simulation<E>,
+    times: &[u64],
+    observers: &mut [&mut dyn Observer],
+    opts: &ReplicaOptions<'_>,
+) -> io::Result<RunEnd> {
+    let last = std::cell::Cell::new(sim.time());
+    let report = |t: f64| {
+        if let Some(p) = opts.progress {
+            p(t - last.get());
+            last.set(t);
+        }
+    };
+    let run_opts = RunOptions {
+        progress: Some(&report),
+        progress_ticks: if opts.progress.is_some() { 50 } else { 0 },
+        stop: opts.stop,
+        ..RunOptions::default()
+    };
+    match driver::run(sim, times, !opts.resumed, observers, &run_opts) {
+        Ok(end) => Ok(end),
+        Err(driver::RunError::Io(e)) => Err(e),
+        Err(e) => Err(io::Error::other(e.to_string())),
+    }
+}
+
 /// Runs one replica from t = 0 through the sample times `times` (the first
-/// sample at t = 0 included) with `observers`. `progress`, when given, is
-/// called with the sweeps advanced since its previous call (about 50 calls),
-/// so one bar can follow a whole ensemble. No checkpoints, no stop request.
+/// sample at t = 0 included) with `observers`: [`run_replica_with`] without
+/// a stop request. `progress` as in [`ReplicaOptions::progress`].
 pub fn run_replica<E: Engine>(
     sim: &mut Simulation<E>,
     times: &[u64],
     observers: &mut [&mut dyn Observer],
     progress: Option<&dyn Fn(f64)>,
 ) -> io::Result<()> {
-    let last = std::cell::Cell::new(sim.time());
-    let report = |t: f64| {
-        if let Some(p) = progress {
-            p(t - last.get());
-            last.set(t);
-        }
+    let opts = ReplicaOptions {
+        progress,
+        ..ReplicaOptions::default()
     };
-    let opts = RunOptions {
-        progress: Some(&report),
-        progress_ticks: if progress.is_some() { 50 } else { 0 },
-        ..RunOptions::default()
-    };
-    match driver::run(sim, times, true, observers, &opts) {
-        Ok(_) => Ok(()),
-        Err(driver::RunError::Io(e)) => Err(e),
-        Err(e) => Err(io::Error::other(e.to_string())),
-    }
+    run_replica_with(sim, times, observers, &opts).map(|_| ())
 }
 
 /// Collects samples in memory.
@@ -208,9 +270,10 @@ pub fn write_ensemble_csv(path: &Path, replicas: &[Vec<Sample>]) -> io::Result<(
     write_csv(path, header, rows)
 }
 
-/// Contents of an ensemble's `ensemble.json`: what was run. It holds no
-/// wall-clock time or thread count (the command prints those), so that the
-/// whole folder is byte-identical for any number of threads.
+/// Contents of an ensemble's `ensemble.json`: what was run, and where it
+/// is. It holds no wall-clock time or thread count (the command prints
+/// those), so that the whole folder is byte-identical for any number of
+/// threads, and after an interruption and `--resume`.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct EnsembleInfo {
     /// Crate version.
@@ -223,12 +286,22 @@ pub struct EnsembleInfo {
     pub params: crate::model::params::Params,
     /// RNG seed; replica k uses its stream after k `jump()`s.
     pub seed: u64,
-    /// Number of replicas.
+    /// The first replica (0 for an ensemble; a scan's task runs a block of
+    /// replicas further on). Left out of the file when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub first_replica: u64,
+    /// Number of replicas: `first_replica .. first_replica + replicas`.
     pub replicas: u64,
     /// The `--samples` specification.
     pub samples: String,
-    /// `finished`.
-    pub status: String,
+    /// `running` while replicas run, `interrupted` when stopped (continue
+    /// with `cellagg ensemble --resume`), `finished` with every file
+    /// written.
+    pub status: Status,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 /// Writes `ensemble.json` atomically.

@@ -1,8 +1,8 @@
 //! The observers that write an output folder's files at sample times:
 //! `timeseries.csv` ([`Timeseries`]), `sizes.csv` ([`Sizes`]), per-cluster
 //! tables `clusters-<t>.csv` ([`ClusterTables`]) and lattice pictures
-//! `snapshot-<t>.png` ([`Snapshots`]); and [`ReplicaRecord`], what an
-//! ensemble keeps of one replica in memory. Formats are in
+//! `snapshot-<t>.png` ([`Snapshots`]); and [`ReplicaRecord`], a replica's
+//! samples and size distributions kept in memory. Formats are in
 //! [`crate::io::records`] and [`crate::observe::series`].
 //!
 //! Observers that fire only at chosen times are wrapped in
@@ -11,7 +11,7 @@
 
 use crate::io::records::{
     Histogram, SIZES_HEADER, cluster_table_path, push_size_rows, snapshot_path,
-    write_cluster_table, write_sizes_csv, write_state_snapshot,
+    write_cluster_table, write_state_snapshot,
 };
 use crate::model::state::State;
 use crate::observe::census::{census, size_histogram};
@@ -125,8 +125,8 @@ impl Observer for Snapshots {
     }
 }
 
-/// What an ensemble keeps of one replica: its time series and its size
-/// distribution at every sample time.
+/// A replica's time series and its size distribution at every sample time,
+/// in memory.
 #[derive(Debug, Default)]
 pub struct ReplicaRecord {
     /// The `timeseries.csv` rows.
@@ -140,19 +140,6 @@ impl Observer for ReplicaRecord {
         self.samples.push(Sample::of(state, t));
         self.sizes.push((t, size_histogram(state)));
         Ok(())
-    }
-}
-
-impl ReplicaRecord {
-    /// Writes `timeseries.csv` and `sizes.csv` into `dir` (created if
-    /// needed).
-    pub fn write(&self, dir: &Path) -> io::Result<()> {
-        std::fs::create_dir_all(dir)?;
-        let mut series = CsvSeries::create(&dir.join("timeseries.csv"))?;
-        for s in &self.samples {
-            series.write(s)?;
-        }
-        write_sizes_csv(&dir.join("sizes.csv"), &self.sizes)
     }
 }
 
