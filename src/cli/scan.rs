@@ -182,6 +182,7 @@ fn run_here(
                 run.wall_seconds, run.replicas.interrupted
             ),
             Ok(TaskOutcome::Busy) => "in use by another process, left to it".to_string(),
+            Ok(TaskOutcome::NotStarted) => return,
             Err(e) => format!("error: {e}"),
         };
         bar.suspend(|| {
@@ -209,7 +210,8 @@ fn run_here(
     let finished = count(|r| matches!(r, Ok(TaskOutcome::Finished(_))));
     let complete = count(|r| matches!(r, Ok(TaskOutcome::Complete)));
     let busy = count(|r| matches!(r, Ok(TaskOutcome::Busy)));
-    let interrupted = count(|r| matches!(r, Ok(TaskOutcome::Interrupted(_))));
+    let interrupted =
+        count(|r| matches!(r, Ok(TaskOutcome::Interrupted(_) | TaskOutcome::NotStarted)));
     let failed = count(|r| r.is_err());
     let which = match selection {
         Selection::All => format!("all {} tasks", tasks.len()),
@@ -217,7 +219,7 @@ fn run_here(
     };
     eprintln!(
         "scan {}: {which}: {finished} finished, {complete} already complete, {busy} left to \
-         other processes, {interrupted} interrupted, {failed} failed",
+         other processes, {interrupted} interrupted or not started, {failed} failed",
         dir.display()
     );
     if failed > 0 {
@@ -281,13 +283,10 @@ fn slurm(args: &ScanArgs, scan: &Scan, dir: &Path) -> anyhow::Result<ExitCode> {
     println!("submit:  cd {} && sbatch scan.sbatch", abs.display());
     println!(
         "merge:   cellagg scan {} --merge   (once all {n} tasks have finished; their logs are \
-         in {}/logs/, their outputs in {}/)",
+         in {}, their outputs in {})",
         abs.display(),
-        abs.display(),
-        abs.join(task_folder(0))
-            .parent()
-            .map_or(abs.clone(), Path::to_path_buf)
-            .display()
+        abs.join("logs").display(),
+        abs.join("tasks").display()
     );
     Ok(ExitCode::SUCCESS)
 }

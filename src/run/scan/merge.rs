@@ -184,7 +184,8 @@ pub fn merge(dir: &Path) -> Result<Merged, ScanError> {
         let times = scan.points()[p].params.t_max;
         let times = scan.samples.times(times);
         let mut samples = Vec::with_capacity(scan.replicas as usize);
-        for task in scan.tasks().filter(|t| t.point == p) {
+        let blocks = scan.blocks_per_point() as usize;
+        for task in (p * blocks..(p + 1) * blocks).map(|i| scan.task(i)) {
             let folder = dir.join(task_folder(task.index));
             for k in task.replicas.clone() {
                 samples.push(read_replica_series(&folder, k, &times)?);

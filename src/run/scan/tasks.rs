@@ -283,6 +283,8 @@ pub enum TaskOutcome {
     Interrupted(TaskRun),
     /// Another process holds its folder: left to it.
     Busy,
+    /// Not started: a stop was requested first (its folder is untouched).
+    NotStarted,
 }
 
 /// Called by [`run_tasks`] as each task ends, with what became of it.
@@ -356,6 +358,12 @@ fn run_task(
     task: &Task,
     opts: &RunOptions<'_>,
 ) -> Result<TaskOutcome, ScanError> {
+    if opts
+        .stop
+        .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    {
+        return Ok(TaskOutcome::NotStarted);
+    }
     let folder = dir.join(task_folder(task.index));
     std::fs::create_dir_all(&folder).map_err(at(&folder))?;
     let lock = match FolderLock::acquire(&folder) {
