@@ -10,7 +10,7 @@ use cellagg::run::scan::slurm::{SlurmOptions, write_script};
 use cellagg::run::scan::tasks::{
     RunOptions, Runner, Selection, TaskOutcome, open, prepare, run_tasks, threads_for,
 };
-use cellagg::run::scan::{Scan, ScanError, Task, task_folder};
+use cellagg::run::scan::{Scan, ScanError, Task};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
