@@ -1,16 +1,24 @@
-//! `kmc` beside `sweep` on the scenarios of issue 3 (criterion).
+//! The three engines side by side on the scenarios of issues 3 and 10
+//! (criterion): `kmc` (rejection-free rolling, the default), `kmc-attempts`
+//! and `sweep`.
 //!
-//! Groups: `default_run` (the paper's Fig. 3 run, docs/model.md defaults),
-//! `early_large` (the first 100 sweeps at L = 1000, n0 = 50000) and
-//! `long_compaction` (L = 200, n0 = 2000, beta = 0.0005, t_max = 300000).
-//! Each has one id per engine, `BenchmarkId::new("kmc", L)` and
-//! `("sweep", L)`. The throughput is in sweeps, so criterion's `elem/s` reads
-//! as sweeps per second. Seeds are fixed (replica 0 of `seed = 1`), so every
-//! iteration simulates the same trajectory; deposition and engine set-up run
-//! in `iter_batched`'s setup and are not timed.
+//! Groups, each with one id per engine (`BenchmarkId::new("kmc", L)`,
+//! `("kmc-attempts", L)`, `("sweep", L)`):
+//! - `default_run`: the paper's Fig. 3 run (docs/model.md defaults);
+//! - `early_large`: the first 100 sweeps at L = 1000, n0 = 50000;
+//! - `late_compaction`: the default run's late phase at the paper's
+//!   beta = 0.05, continued from t = 4000 to t = 100000;
+//! - `late_compaction_slow`: the same at beta = 0.0005.
 //!
-//! `cargo bench --bench engines` takes a few minutes, most of it the sweep
-//! engine's long compaction run; pass a group name to run one group.
+//! The late phases start from one state at t = 4000 (made once, by
+//! `kmc-attempts`, as `cellagg run` then `resume --engine E` would) handed
+//! to a fresh engine of each kind. The throughput is in sweeps, so
+//! criterion's `elem/s` reads as sweeps per second. Seeds are fixed, so
+//! every iteration simulates the same trajectory; deposition, the late start
+//! and engine set-up run in `iter_batched`'s setup and are not timed.
+//!
+//! `cargo bench --bench engines` takes several minutes, most of it the
+//! sweep engine's late phases; pass a group name to run one group.
 
 use cellagg::engine::EngineKind;
 use cellagg::engine::Simulation;
@@ -20,18 +28,23 @@ use criterion::{
 };
 use std::time::Duration;
 
-/// One scenario: a group name, its parameters and a measurement time.
+/// One scenario: a group name, its parameters, the time it starts from
+/// (0: a fresh deposition) and a measurement time.
 struct Scenario {
     group: &'static str,
     params: Params,
+    start: u64,
     measurement: Duration,
 }
+
+const ENGINES: [EngineKind; 3] = [EngineKind::Kmc, EngineKind::KmcAttempts, EngineKind::Sweep];
 
 fn scenarios() -> Vec<Scenario> {
     vec![
         Scenario {
             group: "default_run",
             params: Params::default(),
+            start: 0,
             measurement: Duration::from_secs(5),
         },
         Scenario {
@@ -42,15 +55,26 @@ fn scenarios() -> Vec<Scenario> {
                 t_max: 100,
                 ..Params::default()
             },
+            start: 0,
             measurement: Duration::from_secs(15),
         },
         Scenario {
-            group: "long_compaction",
+            group: "late_compaction",
             params: Params {
-                beta: 0.0005,
-                t_max: 300_000,
+                t_max: 100_000,
                 ..Params::default()
             },
+            start: 4000,
+            measurement: Duration::from_secs(20),
+        },
+        Scenario {
+            group: "late_compaction_slow",
+            params: Params {
+                beta: 0.0005,
+                t_max: 100_000,
+                ..Params::default()
+            },
+            start: 4000,
             measurement: Duration::from_secs(20),
         },
     ]
@@ -60,20 +84,26 @@ fn engines(c: &mut Criterion) {
     for scenario in scenarios() {
         let params = scenario.params;
         params.validate().expect("benchmark parameters are valid");
+        let mut start = Simulation::new(&params, EngineKind::KmcAttempts).expect("valid parameters");
+        start.advance(scenario.start as f64);
         let mut group = c.benchmark_group(scenario.group);
         group
             .sampling_mode(SamplingMode::Flat)
             .sample_size(10)
             .warm_up_time(Duration::from_secs(1))
             .measurement_time(scenario.measurement)
-            .throughput(Throughput::Elements(params.t_max));
-        for kind in [EngineKind::Kmc, EngineKind::Sweep] {
+            .throughput(Throughput::Elements(params.t_max - scenario.start));
+        for kind in ENGINES {
             group.bench_with_input(
                 BenchmarkId::new(kind.to_string(), params.l),
                 &params,
                 |b, p| {
                     b.iter_batched(
-                        || Simulation::new(p, kind).expect("valid parameters"),
+                        || {
+                            let mut sim = start.clone();
+                            sim.switch_engine(kind);
+                            sim
+                        },
                         |mut sim| {
                             sim.advance(p.t_max as f64);
                             sim
