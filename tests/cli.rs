@@ -438,3 +438,556 @@ fn sigint_writes_a_checkpoint_that_resumes_exactly_kmc() {
 fn sigint_writes_a_checkpoint_that_resumes_exactly_sweep() {
     interrupt_and_resume("sweep");
 }
+
+/// Every file under `dir` (relative paths, sorted).
+fn files(dir: &Path) -> Vec<String> {
+    let mut v = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                v.push(p.strip_prefix(dir).unwrap().display().to_string());
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+/// The file ends on a whole row and every row has the header's fields.
+fn assert_whole_rows(p: &Path) {
+    let text = read(p);
+    assert!(text.ends_with('\n'), "{}: a partial last row", p.display());
+    let mut lines = text.lines();
+    let fields = lines.next().unwrap().split(',').count();
+    for (i, line) in lines.enumerate() {
+        assert_eq!(
+            line.split(',').count(),
+            fields,
+            "{} line {}: {line}",
+            p.display(),
+            i + 2
+        );
+    }
+}
+
+/// A run of about ten seconds into `out` that writes a row every 5 sweeps;
+/// returns once it has written a few rows.
+fn start_long_run(out: &Path, engine: &str) -> std::process::Child {
+    let child = Command::new(BIN)
+        .args(["run", "-q", "--engine", engine])
+        .args(["--set", "L=60", "--set", "n0=500", "--set", "beta=0.02"])
+        .args(["--samples", "lin:5", "--t-max", "10000000"])
+        .args(["--out", path(out)])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let series = out.join("timeseries.csv");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while std::fs::read_to_string(&series).map_or(0, |s| s.lines().count()) < 4 {
+        assert!(Instant::now() < deadline, "the run wrote no rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child
+}
+
+fn interrupt(child: std::process::Child) -> Output {
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_second_writer_of_a_folder_is_refused() {
+    let dir = scratch("lock");
+    let out = dir.join("busy");
+    let first = start_long_run(&out, "kmc");
+    for extra in [&[][..], &["--force"][..]] {
+        let mut args = vec!["run", "--t-max", "20", "--out", path(&out)];
+        args.extend_from_slice(SMALL);
+        args.extend_from_slice(extra);
+        let o = cellagg(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {err}");
+        assert!(
+            err.contains("in use by another cellagg process"),
+            "{extra:?}: {err}"
+        );
+    }
+    let o = interrupt(first);
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert_whole_rows(&out.join("timeseries.csv"));
+    let info = read(&out.join("run.json"));
+    assert!(info.contains("\"L\": 60"), "{info}");
+}
+
+#[test]
+fn a_used_folder_is_refused_and_force_removes_only_cellagg_files() {
+    let dir = scratch("stale");
+    let old = [
+        "--checkpoint-every",
+        "10",
+        "--snapshots",
+        "20",
+        "--clusters-at",
+        "30",
+    ];
+    run_small("kmc", 40, &dir, &old);
+    for stale in [
+        "fit.json",
+        "theory.csv",
+        "figures/area.png",
+        "replicas/replica-0003/timeseries.csv",
+        "notes.txt",
+    ] {
+        let p = dir.join(stale);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(&p, "old").unwrap();
+    }
+    let before = files(&dir);
+    let mut args = vec!["run", "--t-max", "20", "--out", path(&dir)];
+    args.extend_from_slice(SMALL);
+    let o = cellagg(&args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("is not empty") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(files(&dir), before, "a refused run changes nothing");
+    args.push("--force");
+    let o = cellagg(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        files(&dir),
+        [
+            ".cellagg.lock",
+            "checkpoint.ckpt",
+            "notes.txt",
+            "run.json",
+            "sizes.csv",
+            "timeseries.csv"
+        ]
+    );
+    let rows = read(&dir.join("timeseries.csv"));
+    assert!(rows.lines().last().unwrap().starts_with("20,"), "{rows}");
+}
+
+#[test]
+fn a_full_disk_leaves_whole_rows_and_a_failed_run_json() {
+    let dir = scratch("full-disk");
+    let out = dir.join("limited");
+    let run = |out: &Path| {
+        format!(
+            "{BIN} run -q --engine sweep --set L=24 --set n0=100 --samples lin:1 --t-max 300 \
+             --checkpoint-every 10 --out {}",
+            out.display()
+        )
+    };
+    // 32 KiB per file: the checkpoints and run.json fit, timeseries.csv
+    // (about 100 KiB) does not.
+    let o = Command::new("sh")
+        .args(["-c", &format!("ulimit -f 32; exec {}", run(&out))])
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains(path(&out.join("timeseries.csv"))), "{err}");
+    assert_eq!(err.matches("File too large").count(), 1, "said once: {err}");
+    let info: serde_json::Value = serde_json::from_str(&read(&out.join("run.json"))).unwrap();
+    assert_eq!(info["status"], "failed", "{info}");
+    assert!(
+        info["error"].as_str().unwrap().contains("timeseries.csv"),
+        "{info}"
+    );
+    assert_whole_rows(&out.join("timeseries.csv"));
+    assert_whole_rows(&out.join("sizes.csv"));
+    // Continued from its last checkpoint, it is the uninterrupted run.
+    let last = (1..=30)
+        .rev()
+        .map(|k| out.join(format!("checkpoint-{}.ckpt", 10 * k)))
+        .find(|p| p.exists())
+        .expect("a periodic checkpoint");
+    let o = cellagg(&["resume", "-q", path(&last)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = dir.join("whole");
+    let o = Command::new("sh")
+        .args(["-c", &run(&whole)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        read(&out.join("timeseries.csv")),
+        read(&whole.join("timeseries.csv"))
+    );
+}
+
+#[test]
+fn resume_checks_that_the_rows_belong_to_the_checkpoint() {
+    let dir = scratch("foreign");
+    let every = ["--checkpoint-every", "20"];
+    let (a, b, s) = (dir.join("a"), dir.join("b"), dir.join("s"));
+    run_small("kmc", 60, &a, &every);
+    run_small("kmc", 60, &b, &["--set", "L=30"]);
+    run_small("sweep", 60, &s, &every);
+    let original = read(&a.join("timeseries.csv"));
+    let refused = |args: &[&str], want: &str| {
+        let o = cellagg(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected {want:?} in {err}");
+    };
+    // An L = 20 checkpoint beside L = 30 rows.
+    std::fs::copy(a.join("checkpoint-20.ckpt"), b.join("checkpoint-20.ckpt")).unwrap();
+    let b_rows = read(&b.join("timeseries.csv"));
+    refused(
+        &["resume", "-q", path(&b.join("checkpoint-20.ckpt"))],
+        "its parameters differ (L = 30 there, 24 in the checkpoint)",
+    );
+    assert_eq!(read(&b.join("timeseries.csv")), b_rows);
+    // Into the folder of another run.
+    refused(
+        &[
+            "resume",
+            "-q",
+            path(&a.join("checkpoint-20.ckpt")),
+            "--out",
+            path(&b),
+        ],
+        "is not empty",
+    );
+    // A kmc checkpoint beside the rows of a sweep run with the same
+    // parameters.
+    std::fs::copy(a.join("checkpoint-20.ckpt"), s.join("checkpoint-20.ckpt")).unwrap();
+    refused(
+        &["resume", "-q", path(&s.join("checkpoint-20.ckpt"))],
+        "the checkpoint is of the kmc engine at t = 20, but the run's engines were sweep",
+    );
+    // Rows without run.json cannot be vouched for.
+    let bare = dir.join("bare");
+    std::fs::create_dir_all(&bare).unwrap();
+    for f in ["timeseries.csv", "checkpoint-20.ckpt"] {
+        std::fs::copy(a.join(f), bare.join(f)).unwrap();
+    }
+    refused(
+        &["resume", "-q", path(&bare.join("checkpoint-20.ckpt"))],
+        "no run.json beside it",
+    );
+    // The engine history: a switch at 40, then back to the kmc checkpoint
+    // at 20, which continues the original trajectory exactly.
+    let o = cellagg(&[
+        "resume",
+        "-q",
+        path(&a.join("checkpoint-40.ckpt")),
+        "--engine",
+        "sweep",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value = serde_json::from_str(&read(&a.join("run.json"))).unwrap();
+    let engines = info["engines"].to_string();
+    assert_eq!(
+        engines,
+        r#"[{"engine":"kmc","from":0.0},{"engine":"sweep","from":40.0}]"#
+    );
+    let kind = |t: u64| {
+        Checkpoint::read(&a.join(format!("checkpoint-{t}.ckpt")))
+            .unwrap()
+            .engine_kind()
+            .to_string()
+    };
+    assert_eq!(kind(60), "sweep");
+    let o = cellagg(&["resume", "-q", path(&a.join("checkpoint-20.ckpt"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read(&a.join("timeseries.csv")), original);
+    assert_eq!(kind(40), "kmc");
+    assert_eq!(kind(60), "kmc");
+    let info: serde_json::Value = serde_json::from_str(&read(&a.join("run.json"))).unwrap();
+    assert_eq!(
+        info["engines"].to_string(),
+        r#"[{"engine":"kmc","from":0.0}]"#
+    );
+}
+
+#[test]
+fn an_unreadable_or_missing_row_stops_a_resume() {
+    let dir = scratch("unreadable");
+    run_small("kmc", 60, &dir, &["--checkpoint-every", "20"]);
+    let series = dir.join("timeseries.csv");
+    let original = read(&series);
+    let lines: Vec<&str> = original.lines().collect();
+    let with = |edit: &dyn Fn(&mut Vec<String>)| {
+        let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+        edit(&mut l);
+        l.join("\n") + "\n"
+    };
+    let ckpt = dir.join("checkpoint-40.ckpt");
+    let cases: Vec<(String, &str)> = vec![
+        (
+            with(&|l| l[2] = "10,5,3".into()),
+            "timeseries.csv, line 3: an unreadable row",
+        ),
+        (
+            with(&|l| l[2] = l[2].replacen("10,", "x,", 1)),
+            "line 3: an unreadable row (t is not a whole number)",
+        ),
+        (
+            with(&|l| {
+                l.remove(2);
+            }),
+            "no row for the sample time t = 10",
+        ),
+        (
+            with(&|l| {
+                let mut f: Vec<String> = l[5].split(',').map(String::from).collect();
+                f[1] = (f[1].parse::<u64>().unwrap() + 1).to_string();
+                l[5] = f.join(",");
+            }),
+            "the rows at t = 40 differ from the checkpoint's state",
+        ),
+    ];
+    for (text, want) in cases {
+        std::fs::write(&series, &text).unwrap();
+        let o = cellagg(&["resume", "-q", path(&ckpt)]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{want}: {err}");
+        assert!(err.contains(want), "expected {want:?} in {err}");
+        assert_eq!(read(&series), text, "nothing was changed");
+    }
+}
+
+/// Runs `args` with a time limit: a hang is a failure.
+fn cellagg_within(args: &[&str], limit: Duration) -> Output {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + limit;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("{args:?} still runs after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn crafted_checkpoints_with_a_valid_checksum_are_refused_with_the_reason() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/checkpoints");
+    let out = scratch("crafted");
+    // The unedited original resumes.
+    let good = out.join("good");
+    std::fs::create_dir_all(&good).unwrap();
+    std::fs::copy(
+        fixtures.join("good-sweep.ckpt"),
+        good.join("checkpoint.ckpt"),
+    )
+    .unwrap();
+    let o = cellagg(&["resume", "-q", path(&good.join("checkpoint.ckpt"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let list = read(&fixtures.join("bad/errors.txt"));
+    let mut n = 0;
+    for line in list.lines().filter(|l| !l.starts_with('#')) {
+        let (name, want) = line.split_once(": ").unwrap();
+        let file = fixtures.join("bad").join(name);
+        let target = out.join(name);
+        for args in [
+            vec!["resume", path(&file), "--out", path(&target)],
+            vec!["snapshot", path(&file), "--out", path(&target)],
+        ] {
+            let o = cellagg_within(&args, Duration::from_secs(20));
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(want), "{name}: expected {want:?} in {err}");
+            assert!(!err.contains("panicked"), "{name}: {err}");
+        }
+        assert!(
+            !target.exists(),
+            "{name}: a refused checkpoint writes nothing"
+        );
+        n += 1;
+    }
+    assert_eq!(n, 14);
+}
+
+#[test]
+fn same_seed_and_parameters_give_byte_identical_files_but_run_json() {
+    let dir = scratch("identical");
+    let records = [
+        "--checkpoint-every",
+        "20",
+        "--snapshots",
+        "30",
+        "--clusters-at",
+        "30,60",
+    ];
+    for engine in ["kmc", "sweep"] {
+        let (a, b) = (
+            dir.join(format!("{engine}-a")),
+            dir.join(format!("{engine}-b")),
+        );
+        run_small(engine, 60, &a, &records);
+        run_small(engine, 60, &b, &records);
+        let names = files(&a);
+        assert_eq!(names, files(&b));
+        assert_eq!(names.len(), 11, "{names:?}");
+        for name in &names {
+            let (x, y) = (
+                std::fs::read(a.join(name)).unwrap(),
+                std::fs::read(b.join(name)).unwrap(),
+            );
+            if name == "run.json" {
+                let strip = |bytes: &[u8]| {
+                    let mut v: serde_json::Value = serde_json::from_slice(bytes).unwrap();
+                    v["wall_seconds"] = serde_json::Value::Null;
+                    v
+                };
+                assert_eq!(strip(&x), strip(&y), "{engine}: run.json but wall_seconds");
+            } else {
+                assert!(x == y, "{engine}: {name} differs");
+            }
+        }
+    }
+    // An ensemble: every file, for any number of threads.
+    let ensemble = |threads: &str, out: &Path| {
+        let mut args = vec![
+            "ensemble",
+            "-q",
+            "--replicas",
+            "3",
+            "--threads",
+            threads,
+            "--t-max",
+            "30",
+            "--out",
+            path(out),
+        ];
+        args.extend_from_slice(&SMALL[..4]);
+        let o = cellagg(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let (one, two) = (dir.join("ens-1"), dir.join("ens-2"));
+    ensemble("1", &one);
+    ensemble("2", &two);
+    let names = files(&one);
+    assert_eq!(names, files(&two));
+    for name in &names {
+        assert!(
+            std::fs::read(one.join(name)).unwrap() == std::fs::read(two.join(name)).unwrap(),
+            "ensemble: {name} differs"
+        );
+    }
+}
+
+#[test]
+fn messages_name_what_the_user_typed_and_say_it_once() {
+    let dir = scratch("messages");
+    let big = "9223372036854775808";
+    for (flag, value) in [("--seed", big), ("--set", "seed=18446744073709551615")] {
+        let out = dir.join(flag.trim_start_matches('-'));
+        let mut args = vec!["run", "--t-max", "5", "--out", path(&out), flag, value];
+        args.extend_from_slice(SMALL);
+        let o = cellagg(&args);
+        assert!(o.status.success(), "{flag} {value}: {}", stderr(&o));
+        let seed = value.trim_start_matches("seed=");
+        assert!(read(&out.join("run.json")).contains(&format!("\"seed\": {seed}")));
+    }
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let cases: &[(&[&str], &str, u8)] = &[
+        (
+            &["run", "--set", "seed=18446744073709551616"],
+            "seed = \"18446744073709551616\" is out of range",
+            2,
+        ),
+        (
+            &["run", "--set", "n_c=10.0"],
+            "n_c = 10.0 is out of range",
+            2,
+        ),
+        (&["run", "-q", "--out", path(&file)], "File exists", 1),
+        (
+            &["compare", "--quick", "--only", "no-such-case"],
+            "matches no case; the quick suite's cases are: ",
+            2,
+        ),
+        (&["compare", "--quick", "--only", ""], "is empty", 2),
+    ];
+    for (args, want, code) in cases {
+        let o = cellagg(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(i32::from(*code)), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected {want:?} in {err}");
+        assert_eq!(err.matches(want).count(), 1, "said once: {err}");
+        assert!(!err.contains("invalid type"), "{args:?}: {err}");
+    }
+    let o = cellagg(&["run", "-q", "--out", path(&file)]);
+    assert!(stderr(&o).contains(path(&file)), "{}", stderr(&o));
+    // A damaged CSV file: its error once, with the file's name.
+    let damaged = dir.join("damaged");
+    run_small("kmc", 40, &damaged, &[]);
+    let series = damaged.join("timeseries.csv");
+    let text = read(&series);
+    std::fs::write(&series, format!("{text}50,1\n")).unwrap();
+    let o = cellagg(&["fit", path(&damaged)]);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("timeseries.csv"), "{err}");
+    assert_eq!(
+        err.matches("found record with").count(),
+        1,
+        "said once: {err}"
+    );
+}
+
+#[test]
+fn fit_and_plot_refuse_inputs_older_than_their_data() {
+    let dir = scratch("fresh");
+    let run = dir.join("run");
+    let ok = |args: &[&str]| {
+        let o = cellagg(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    };
+    // Enough samples for the fits.
+    let system = ["-q", "--set", "L=40", "--set", "n0=160", "--t-max", "200"];
+    let mut args = vec!["run", "--checkpoint-every", "50", "--out", path(&run)];
+    args.extend_from_slice(&system);
+    ok(&args);
+    ok(&["fit", path(&run)]);
+    ok(&["plot", path(&run)]);
+    std::thread::sleep(Duration::from_millis(20));
+    // The series rewritten after the fit: the fit is stale.
+    ok(&["resume", "-q", path(&run.join("checkpoint-50.ckpt"))]);
+    let o = cellagg(&["plot", path(&run)]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("fit.json is older than"), "{err}");
+    ok(&["fit", path(&run)]);
+    ok(&["plot", path(&run)]);
+    // A run's series beside an older ensemble table.
+    let ens = dir.join("ensemble");
+    let mut args = vec!["ensemble", "--replicas", "2", "--out", path(&ens)];
+    args.extend_from_slice(&system);
+    ok(&args);
+    std::thread::sleep(Duration::from_millis(20));
+    std::fs::write(
+        ens.join("timeseries.csv"),
+        read(&run.join("timeseries.csv")),
+    )
+    .unwrap();
+    for command in ["fit", "plot"] {
+        let o = cellagg(&[command, path(&ens)]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert!(err.contains("holds files of two runs"), "{command}: {err}");
+    }
+}

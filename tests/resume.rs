@@ -10,7 +10,7 @@ use cellagg::model::params::{Boundary, Order, Params};
 use cellagg::observe::schedule::SampleSpec;
 use cellagg::run::driver::{self, RunEnd, RunOptions};
 use cellagg::run::observers::Timeseries;
-use cellagg::run::session::{Records, Session, SessionOptions};
+use cellagg::run::session::{Records, Resume, RunInfo, Session, SessionOptions, write_run_info};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -92,16 +92,16 @@ fn resume(ckpt: &Path, out: &Path, t_max: Option<u64>) -> Simulation {
     if let Some(t) = t_max {
         sim.state.params = sim.state.params.with_t_max(t).unwrap();
     }
-    let mut session = Session::resume(
-        out,
-        ckpt,
-        &sim,
-        ck.samples,
-        ck.checkpoint_every,
-        Records::default(),
-        Vec::new(),
-    )
-    .unwrap();
+    let how = Resume {
+        from: ckpt,
+        samples: ck.samples,
+        checkpoint_every: ck.checkpoint_every,
+        records: Records::default(),
+        engine: None,
+        replace: false,
+        notes: Vec::new(),
+    };
+    let mut session = Session::resume(out, &mut sim, how).unwrap();
     assert!(session.warnings().is_empty(), "{:?}", session.warnings());
     let end = session.run(&mut sim, &SessionOptions::default()).unwrap();
     assert_eq!(end, RunEnd::Finished);
@@ -178,6 +178,7 @@ fn a_cut_after_an_arbitrary_event_resumes_byte_identically() {
         let cut_dir = dir.join("cut");
         std::fs::create_dir_all(&cut_dir).unwrap();
         let mut sim = Simulation::new(&params, kind).unwrap();
+        write_run_info(&cut_dir, &RunInfo::new(&sim, spec)).unwrap();
         let times = spec.times(params.t_max);
         let mut series = Timeseries::open(&cut_dir, false).unwrap();
         let early: Vec<u64> = times.iter().copied().filter(|&t| t <= 20).collect();

@@ -1,4 +1,8 @@
 //! `cellagg compare`: the validation suite (see `validation/README.md`).
+//!
+//! Reports go to an untracked folder by default (`out/validation`, or
+//! `out/validation-quick` with `--quick`); `--publish` refreshes the
+//! committed report in `validation/latest`.
 
 use cellagg::VERSION;
 use cellagg::validate::{self, RunSuiteOptions, report};
@@ -14,9 +18,13 @@ pub struct CompareArgs {
     #[arg(long)]
     pub quick: bool,
     /// Output folder for summary.json, tests.csv, report.md and figures/
-    /// [default: validation/latest, or out/validation-quick with --quick].
+    /// [default: out/validation, or out/validation-quick with --quick].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write the report into the committed folder validation/latest (to
+    /// refresh the published full report).
+    #[arg(long, conflicts_with = "out")]
+    pub publish: bool,
     /// Worker threads (0 = one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -47,6 +55,20 @@ fn git_state() -> (Option<String>, Option<bool>) {
     (commit, dirty)
 }
 
+/// Where the report goes without `--out`: the committed
+/// `validation/latest` only when asked (`--publish`), else an untracked
+/// folder under `out/` (ignored by git).
+fn default_out(quick: bool, publish: bool) -> PathBuf {
+    PathBuf::from(match (publish, quick) {
+        (true, _) => PUBLISHED,
+        (false, true) => "out/validation-quick",
+        (false, false) => "out/validation",
+    })
+}
+
+/// The committed report's folder.
+const PUBLISHED: &str = "validation/latest";
+
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let mut suite = if args.quick {
         validate::quick()
@@ -57,18 +79,26 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
         suite = suite.with_replicas(r);
     }
     if let Some(only) = &args.only {
+        let names: Vec<String> = suite.cases.iter().map(|c| c.name.clone()).collect();
+        let refuse = |why: &str| {
+            super::UsageError(format!(
+                "--only {only:?} {why}; the {} suite's cases are: {}",
+                suite.name,
+                names.join(", ")
+            ))
+        };
+        if only.trim().is_empty() {
+            return Err(refuse("is empty (give part of a case name)").into());
+        }
         suite.cases.retain(|c| c.name.contains(only.as_str()));
         if suite.cases.is_empty() {
-            return Err(super::UsageError(format!("--only {only:?} matches no case")).into());
+            return Err(refuse("matches no case").into());
         }
     }
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from(if args.quick {
-            "out/validation-quick"
-        } else {
-            "validation/latest"
-        })
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(args.quick, args.publish));
     let (commit, dirty) = git_state();
     let info = report::RunInfo {
         commit,
@@ -129,4 +159,18 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::FAILURE
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_committed_report_is_written_only_when_asked() {
+        for quick in [false, true] {
+            let out = default_out(quick, false);
+            assert!(out.starts_with("out"), "{}", out.display());
+            assert_eq!(default_out(quick, true), PathBuf::from(PUBLISHED));
+        }
+    }
 }

@@ -37,6 +37,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<ExitCode> {
     if !args.dir.is_dir() {
         return Err(UsageError(format!("{}: not a folder", args.dir.display())).into());
     }
+    cellagg::io::folder::check_fit_inputs(&args.dir)?;
     let (report, times) = fit_dir(&args.dir, args.k_window)?;
     let json = write_fit_json(&args.dir, &report)?;
     let theory = write_theory_csv(&args.dir, &report, &times)?;

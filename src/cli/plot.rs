@@ -25,6 +25,9 @@ pub struct PlotArgs {
 /// Writes `clusters`, `area`, `compactness` and `fractal_dimension` as PNG
 /// and SVG.
 pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
+    args.dirs
+        .iter()
+        .try_for_each(|d| cellagg::io::folder::check_plot_inputs(d))?;
     let out = args
         .out
         .clone()

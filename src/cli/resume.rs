@@ -4,17 +4,19 @@
 //! With the checkpoint's engine the continuation is exact: the sample rows
 //! (and the final state) are byte-identical to those of an uninterrupted run
 //! with the same t_max. The output folder defaults to the checkpoint's
-//! folder; another folder first receives the original rows up to the
-//! checkpoint time, so that it holds the whole series. A different
-//! `--engine` is allowed: the continuation then has the same law but is a
-//! different trajectory, and `run.json` says so.
+//! folder; another folder (empty, or cleared with `--force`) first receives
+//! the original rows up to the checkpoint time, so that it holds the whole
+//! series. The rows beside the checkpoint must be its run's (see
+//! `cellagg::run::session`). A different `--engine` is allowed: the
+//! continuation then has the same law but is a different trajectory, and
+//! `run.json` says so.
 
 use super::UsageError;
 use super::records::RecordArgs;
 use super::session::{drive, usage};
 use cellagg::engine::EngineKind;
 use cellagg::io::checkpoint::{self, Checkpoint};
-use cellagg::run::session::Session;
+use cellagg::run::session::{Resume, Session};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,9 +31,14 @@ pub struct ResumeArgs {
     /// the checkpoint's time.
     #[arg(long = "t-max", value_name = "SWEEPS")]
     pub t_max: Option<u64>,
-    /// Output folder (default: the checkpoint's folder).
+    /// Output folder (default: the checkpoint's folder). Another folder
+    /// must be empty or new (see --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// With --out: first remove the files cellagg wrote in that folder
+    /// (other files stay).
+    #[arg(long)]
+    pub force: bool,
     /// Continue with this engine (default: the checkpoint's).
     #[arg(long, value_enum)]
     pub engine: Option<EngineKind>,
@@ -77,31 +84,20 @@ pub fn resume(args: ResumeArgs) -> anyhow::Result<ExitCode> {
             "t_max changed from {old_t_max} to {t_max} on resume"
         ));
     }
-    if let Some(kind) = args.engine
-        && kind != sim.engine.kind()
-    {
-        notes.push(format!(
-            "engine switched from {} to {kind} on resume: the continuation has the \
-             same law but is not the trajectory the {} engine would have produced",
-            sim.engine.kind(),
-            sim.engine.kind()
-        ));
-        sim.switch_engine(kind);
-    }
     let out = match (&args.out, path.parent()) {
         (Some(out), _) => out.clone(),
         (None, Some(p)) if !p.as_os_str().is_empty() => p.to_path_buf(),
         (None, _) => PathBuf::from("."),
     };
-    let session = Session::resume(
-        &out,
-        path,
-        &sim,
-        ckpt.samples,
-        args.checkpoint_every.or(ckpt.checkpoint_every),
-        args.records.records(),
+    let how = Resume {
+        from: path,
+        samples: ckpt.samples,
+        checkpoint_every: args.checkpoint_every.or(ckpt.checkpoint_every),
+        records: args.records.records(),
+        engine: args.engine,
+        replace: args.force,
         notes,
-    )
-    .map_err(usage)?;
+    };
+    let session = Session::resume(&out, &mut sim, how).map_err(usage)?;
     drive(session, &mut sim, args.check_invariants, args.quiet)
 }

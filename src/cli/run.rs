@@ -87,9 +87,13 @@ pub struct RunArgs {
     pub output: OutputArgs,
     #[command(flatten)]
     pub records: RecordArgs,
-    /// Output folder (created if missing).
+    /// Output folder (created if missing; it must be empty, see --force).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// Replace an earlier run in the output folder: first remove the files
+    /// cellagg wrote there (other files stay).
+    #[arg(long)]
+    pub force: bool,
     /// Also write `checkpoint-<t>.ckpt` every T sweeps (every run ends
     /// with `checkpoint.ckpt`).
     #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
@@ -99,7 +103,12 @@ pub struct RunArgs {
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let params = args.params.resolve()?;
     let mut sim = Simulation::new(&params, args.engine)?;
-    let session = Session::start(
+    let open = if args.force {
+        Session::start_replacing
+    } else {
+        Session::start
+    };
+    let session = open(
         &args.out,
         &sim,
         args.output.samples,

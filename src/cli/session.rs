@@ -9,11 +9,16 @@
 //! the process exits with 130, naming the checkpoint. A second signal exits
 //! at once with 130; the files on disk are still whole, because every one of
 //! them is written atomically or row by row.
+//!
+//! A run that fails (a full disk, an invariant mismatch) exits with code 1
+//! and an error naming the file; `run.json` then says `failed`, with the
+//! reason, and the folder ends on whole rows.
 
 use super::UsageError;
 use super::progress;
 use cellagg::engine::Simulation;
 use cellagg::io::checkpoint;
+use cellagg::io::folder::FolderError;
 use cellagg::run::driver::RunEnd;
 use cellagg::run::session::{Session, SessionError, SessionOptions};
 use std::process::ExitCode;
@@ -41,11 +46,13 @@ pub fn install_signal_handlers() -> anyhow::Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
-/// A session error as the command line reports it: a bad request is bad
-/// usage (exit code 2).
+/// A session error as the command line reports it: a bad request, a used
+/// output folder and files beside a checkpoint that are not its run's are
+/// bad usage (exit code 2).
 pub fn usage(e: SessionError) -> anyhow::Error {
     match e {
-        SessionError::Request(m) => UsageError(m).into(),
+        SessionError::Request(m) | SessionError::Mismatch(m) => UsageError(m).into(),
+        SessionError::Folder(e @ FolderError::NotEmpty { .. }) => UsageError(e.to_string()).into(),
         e => e.into(),
     }
 }

@@ -38,11 +38,14 @@
 //! original files, so the continued files are byte-identical to those of an
 //! uninterrupted run.
 //!
-//! **Restoring** ([`Checkpoint::restore`]) checks everything it rebuilds:
-//! parameter ranges, cluster tables, Moore-connectivity and separation of
+//! **Restoring** ([`Checkpoint::restore`]) checks every decoded field with
+//! the rules of a fresh run, and everything it rebuilds: parameter ranges,
+//! the run settings (`samples` and `checkpoint_every`, with the limits of
+//! [`crate::observe::schedule`]), the counters (each count within the one
+//! it is part of), cluster tables, Moore-connectivity and separation of
 //! clusters ([`crate::model::state::State::check_invariants`]), the catalogue
 //! against the clusters, the clock. A file with a valid checksum but
-//! inconsistent content is refused, never a panic.
+//! inconsistent content is refused with the reason, never a panic or a hang.
 //!
 //! Cost: O(n0) numbers in the payload (about 10-20 bytes per cell); reading
 //! and restoring is O(L^2 + n0).
@@ -56,7 +59,7 @@ use crate::model::energy::EnergyField;
 use crate::model::lattice::Lattice;
 use crate::model::params::Params;
 use crate::model::state::{Counters, State};
-use crate::observe::schedule::SampleSpec;
+use crate::observe::schedule::{SampleSpec, check_schedule};
 use serde::{Deserialize, Serialize};
 use std::io;
 use std::path::{Path, PathBuf};
@@ -245,6 +248,7 @@ impl Checkpoint {
         params
             .validate()
             .map_err(|e| bad(format!("parameters: {e}")))?;
+        self.check_fields()?;
         if self.clusters.cell_site.len() != params.n0 {
             return Err(bad(format!(
                 "{} cells saved, but n0 = {}",
@@ -305,6 +309,15 @@ impl Checkpoint {
             rng: self.rng.clone(),
             engine,
         })
+    }
+
+    /// The checks of the decoded fields that a fresh run makes of its
+    /// request (run settings) or that hold from its start (counters); the
+    /// parameters are checked by [`Params::validate`].
+    fn check_fields(&self) -> Result<(), CheckpointError> {
+        check_schedule(self.samples, self.params.t_max, self.checkpoint_every)
+            .map_err(|e| CheckpointError::Inconsistent(format!("its run settings: {e}")))?;
+        check_counters(&self.counters, self.params.n0).map_err(CheckpointError::Inconsistent)
     }
 
     /// The file's bytes: header line and payload.
@@ -382,6 +395,48 @@ impl Checkpoint {
         })?;
         Checkpoint::decode(&bytes)
     }
+}
+
+/// Most actions a checkpoint may count: far beyond any run (2^53 sweeps of
+/// a few thousand clusters), low enough that no counter can overflow.
+const MAX_ACTIONS: u64 = 1 << 62;
+
+/// The relations every run's counters keep from their start at zero: each
+/// action is a stay, a translation (accepted or blocked) or a rolling
+/// attempt; each attempt ends in at most one of no site, rejection, veto or
+/// roll; every merge absorbs one of the n0 initial cells' clusters.
+fn check_counters(c: &Counters, n0: usize) -> Result<(), String> {
+    let sum = |parts: &[u64]| parts.iter().map(|&p| u128::from(p)).sum::<u128>();
+    if c.actions > MAX_ACTIONS {
+        return Err(format!(
+            "counters: {} actions, more than the {MAX_ACTIONS} a run can take",
+            c.actions
+        ));
+    }
+    let kinds = sum(&[c.stays, c.moves, c.moves_blocked, c.roll_attempts]);
+    if kinds > u128::from(c.actions) {
+        return Err(format!(
+            "counters: stays + moves + blocked moves + rolling attempts = {kinds} exceeds \
+             the {} actions",
+            c.actions
+        ));
+    }
+    let ends = sum(&[c.roll_no_site, c.roll_rejected, c.roll_vetoed, c.rolls]);
+    if ends > u128::from(c.roll_attempts) {
+        return Err(format!(
+            "counters: rolls without site, rejected, vetoed and accepted = {ends} exceed the \
+             {} rolling attempts",
+            c.roll_attempts
+        ));
+    }
+    if c.merges >= n0 as u64 && c.merges > 0 {
+        return Err(format!(
+            "counters: {} merges, but n0 = {n0} cells can merge at most {} times",
+            c.merges,
+            n0.saturating_sub(1)
+        ));
+    }
+    Ok(())
 }
 
 /// Checks the header line, the length and the checksum; returns the format
@@ -534,6 +589,35 @@ mod tests {
         }
         let e = cat.restore().unwrap_err().to_string();
         assert!(e.contains("not filed"), "{e}");
+    }
+
+    #[test]
+    fn run_settings_and_counters_are_checked_like_a_fresh_run() {
+        let ck = Checkpoint::capture(&small(EngineKind::Sweep), SampleSpec::Log(20), Some(10));
+        ck.restore().unwrap();
+        let refused = |edit: &dyn Fn(&mut Checkpoint), want: &str| {
+            let mut c = ck.clone();
+            edit(&mut c);
+            let e = c.restore().unwrap_err().to_string();
+            assert!(e.contains(want), "expected {want:?} in {e}");
+        };
+        refused(&|c| c.samples = SampleSpec::Lin(0), "lin:0");
+        refused(&|c| c.samples = SampleSpec::Log(u32::MAX), "log:4294967295");
+        refused(&|c| c.checkpoint_every = Some(0), "--checkpoint-every 0");
+        refused(
+            &|c| {
+                c.params.t_max = 1 << 53;
+                c.samples = SampleSpec::Lin(1);
+            },
+            "sample rows",
+        );
+        refused(&|c| c.counters.actions = u64::MAX, "actions");
+        refused(&|c| c.counters.moves = c.counters.actions + 1, "exceeds");
+        refused(
+            &|c| c.counters.rolls = c.counters.roll_attempts + 1,
+            "exceed",
+        );
+        refused(&|c| c.counters.merges = 40, "merges");
     }
 
     /// Re-signs a payload under a header of format `version`.

@@ -6,7 +6,8 @@
 //! ([`records`]: size distribution, per-cluster tables, snapshots at chosen
 //! times) and atomic whole-file writes ([`files`]); [`style`] (font,
 //! palette, tick labels) and [`png`] (the one PNG encoder) are shared by
-//! every picture.
+//! every picture. [`lock`] and [`folder`] keep output folders whole: one
+//! writer at a time, and no files of another run.
 //!
 //! Each reports failures through its own `thiserror` enum (records through
 //! `std::io::Error`), which names the offending file. Nothing here runs a
@@ -15,6 +16,7 @@
 pub mod checkpoint;
 pub mod files;
 pub mod fits;
+pub mod folder;
 pub mod lock;
 pub mod plot;
 pub mod png;

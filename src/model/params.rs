@@ -113,7 +113,8 @@ impl<'de> Deserialize<'de> for CriticalSize {
                 if v == f64::INFINITY {
                     Ok(CriticalSize::Infinite)
                 } else {
-                    Err(bad(v))
+                    // `{v:?}` keeps the decimal point: `n_c = 10.0`, not `10`.
+                    Err(bad(format!("{v:?}")))
                 }
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<CriticalSize, E> {
@@ -131,6 +132,46 @@ impl<'de> Deserialize<'de> for CriticalSize {
 /// Largest `t_max`: 2^53, so that every whole sweep time is exact as an
 /// `f64` (the engines' clocks).
 pub const MAX_T_MAX: u64 = 1 << 53;
+
+/// Largest lattice side: L*L sites must fit in 31 bits (site indices are
+/// `u32`, with room for one flag bit).
+pub const MAX_L: usize = 46340;
+
+/// Reads a seed: any `u64`, as an integer, or as a string of decimal digits
+/// for seeds of 2^63 and above, which TOML integers (signed 64-bit) cannot
+/// hold: `seed = "18446744073709551615"` in a file, or a bare
+/// `--set seed=18446744073709551615` (an out-of-range TOML integer is taken
+/// as a string).
+mod seed {
+    use serde::{Deserializer, de};
+    use std::fmt;
+
+    struct Visitor;
+
+    const EXPECTED: &str = "an integer 0 <= seed <= 18446744073709551615 (2^64 - 1)";
+
+    impl de::Visitor<'_> for Visitor {
+        type Value = u64;
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str(EXPECTED)
+        }
+        fn visit_u64<E: de::Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: de::Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v)
+                .map_err(|_| E::custom(format!("seed = {v} is out of range: {EXPECTED}")))
+        }
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<u64, E> {
+            v.parse()
+                .map_err(|_| E::custom(format!("seed = {v:?} is out of range: {EXPECTED}")))
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        d.deserialize_any(Visitor)
+    }
+}
 
 /// Every parameter of docs/model.md's table, validated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -157,7 +198,9 @@ pub struct Params {
     pub deposition: Deposition,
     /// Visiting order of the sweep engine (M5).
     pub order: Order,
-    /// RNG seed.
+    /// RNG seed (any `u64`; see [`seed`] for seeds of 2^63 and above in
+    /// TOML).
+    #[serde(deserialize_with = "seed::deserialize")]
     pub seed: u64,
     /// Simulated time in sweeps (> 0).
     pub t_max: u64,
@@ -238,11 +281,14 @@ impl Params {
         if self.l < 7 {
             return Err(out_of_range("L", self.l, "L >= 7"));
         }
-        let sites = self
-            .l
-            .checked_mul(self.l)
-            .filter(|&s| s <= u32::MAX as usize / 2)
-            .ok_or_else(|| out_of_range("L", self.l, "L*L must fit in 31 bits (L <= 46340)"))?;
+        if self.l > MAX_L {
+            return Err(out_of_range(
+                "L",
+                self.l,
+                format!("L <= {MAX_L} (L*L must fit in 31 bits)"),
+            ));
+        }
+        let sites = self.l * self.l;
         if self.n0 < 1 {
             return Err(out_of_range("n0", self.n0, "n0 >= 1"));
         }
@@ -470,6 +516,38 @@ mod tests {
     }
 
     #[test]
+    fn every_u64_seed_is_read() {
+        for (sets, want) in [
+            (vec!["seed=0"], 0),
+            (vec!["seed=9223372036854775808"], 1 << 63),
+            (vec!["seed=18446744073709551615"], u64::MAX),
+            (vec!["seed=\"18446744073709551615\""], u64::MAX),
+        ] {
+            let sets: Vec<String> = sets.into_iter().map(String::from).collect();
+            assert_eq!(Params::from_sources(None, &sets).unwrap().seed, want);
+        }
+        let p = Params::from_sources(Some(("f.toml", "seed = \"9223372036854775809\"")), &[]);
+        assert_eq!(p.unwrap().seed, (1 << 63) + 1);
+        for bad in ["seed=18446744073709551616", "seed=-1", "seed=seven"] {
+            let e = Params::from_sources(None, &[bad.into()])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("seed = ") && e.contains("2^64 - 1"),
+                "{bad}: {e}"
+            );
+            assert!(!e.contains("invalid type"), "{bad}: {e}");
+        }
+        // Round trip through JSON (run.json, checkpoints).
+        let p = Params {
+            seed: u64::MAX,
+            ..Params::default()
+        };
+        let back: Params = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(back.seed, u64::MAX);
+    }
+
+    #[test]
     fn errors_name_parameter_value_and_range() {
         let e = Params::from_sources(None, &["n0=50000".into()]).unwrap_err();
         assert_eq!(
@@ -486,6 +564,11 @@ mod tests {
         assert!(e.to_string().contains("n_c = \"many\""), "{e}");
         let e = Params::from_sources(None, &["n_c=2.5".into()]).unwrap_err();
         assert!(e.to_string().contains("n_c = 2.5"), "{e}");
+        let e = Params::from_sources(None, &["n_c=10.0".into()]).unwrap_err();
+        assert!(e.to_string().contains("n_c = 10.0 is out of range"), "{e}");
+        let e = Params::from_sources(None, &[format!("L={}", MAX_L + 1)]).unwrap_err();
+        assert!(e.to_string().contains("L <= 46340"), "{e}");
+        Params::from_sources(None, &[format!("L={MAX_L}")]).unwrap();
         assert!(Params::from_sources(None, &["L".into()]).is_err());
     }
 }

@@ -1,6 +1,14 @@
 //! Sample times (INTERFACE.md `--samples`): `lin:K` every K sweeps, `log:K`
 //! K per decade. Times are integer sweeps, always include 0 and t_max, and
 //! are the same for both engines.
+//!
+//! Limits, checked the same way for a fresh run and for the settings a
+//! checkpoint carries ([`SampleSpec::validate`], [`check_schedule`]):
+//! `lin:K` needs K >= 1 and at most [`MAX_SAMPLES`] rows up to t_max,
+//! `log:K` needs 1 <= K <= [`MAX_LOG_PER_DECADE`] (at most 16 000 rows, as
+//! t_max <= 2^53), and periodic checkpoints need an interval of at least
+//! one sweep and at most [`MAX_CHECKPOINTS`] files. [`SampleSpec::times`]
+//! costs O(number of samples).
 
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
@@ -21,9 +29,21 @@ impl Default for SampleSpec {
     }
 }
 
-/// A `--samples` value that could not be read.
+/// Most sample rows a `lin:K` schedule may ask for (a huge t_max would
+/// otherwise allocate forever).
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
+/// Largest K of `log:K`.
+pub const MAX_LOG_PER_DECADE: u32 = 1000;
+
+/// Most periodic checkpoints a run may be asked for.
+pub const MAX_CHECKPOINTS: u64 = 1_000_000;
+
+/// A `--samples` value that could not be read, or is out of range.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
-#[error("--samples {0:?}: expected lin:K (K >= 1 sweeps) or log:K (1 <= K <= 1000 per decade)")]
+#[error(
+    "--samples {0:?}: expected lin:K (K >= 1 sweeps) or log:K (1 <= K <= {MAX_LOG_PER_DECADE} per decade)"
+)]
 pub struct SampleSpecError(pub String);
 
 impl FromStr for SampleSpec {
@@ -31,17 +51,79 @@ impl FromStr for SampleSpec {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let err = || SampleSpecError(s.to_string());
         let (kind, k) = s.split_once(':').ok_or_else(err)?;
-        match kind {
-            "lin" => match k.parse::<u64>() {
-                Ok(k) if k >= 1 => Ok(SampleSpec::Lin(k)),
-                _ => Err(err()),
-            },
-            "log" => match k.parse::<u32>() {
-                Ok(k) if (1..=1000).contains(&k) => Ok(SampleSpec::Log(k)),
-                _ => Err(err()),
-            },
-            _ => Err(err()),
-        }
+        let spec = match kind {
+            "lin" => SampleSpec::Lin(k.parse().map_err(|_| err())?),
+            "log" => SampleSpec::Log(k.parse().map_err(|_| err())?),
+            _ => return Err(err()),
+        };
+        spec.validate().map_err(|_| err())?;
+        Ok(spec)
+    }
+}
+
+/// A schedule that would write an unreasonable number of rows or files.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum ScheduleError {
+    /// The sample specification itself is out of range.
+    #[error(transparent)]
+    Samples(#[from] SampleSpecError),
+    /// Too many sample rows.
+    #[error(
+        "--samples {samples} with t_max = {t_max} asks for {rows} sample rows; at most \
+         {MAX_SAMPLES} are allowed (use a larger K or log:K)"
+    )]
+    TooManySamples {
+        /// The specification.
+        samples: SampleSpec,
+        /// The run's end.
+        t_max: u64,
+        /// Rows it asks for.
+        rows: u64,
+    },
+    /// A periodic checkpoint interval of zero sweeps.
+    #[error("--checkpoint-every 0: the interval must be at least 1 sweep")]
+    ZeroInterval,
+    /// Too many periodic checkpoints.
+    #[error(
+        "--checkpoint-every {every} with t_max = {t_max} asks for {files} checkpoint files; \
+         at most {MAX_CHECKPOINTS} are allowed"
+    )]
+    TooManyCheckpoints {
+        /// The interval in sweeps.
+        every: u64,
+        /// The run's end.
+        t_max: u64,
+        /// Files it asks for.
+        files: u64,
+    },
+}
+
+/// Checks a run's sample schedule and periodic checkpoint interval against
+/// the limits of the module docs: the rules of a fresh run, also applied to
+/// the settings a checkpoint carries. O(1).
+pub fn check_schedule(
+    samples: SampleSpec,
+    t_max: u64,
+    checkpoint_every: Option<u64>,
+) -> Result<(), ScheduleError> {
+    samples.validate()?;
+    if let SampleSpec::Lin(k) = samples
+        && t_max / k > MAX_SAMPLES
+    {
+        return Err(ScheduleError::TooManySamples {
+            samples,
+            t_max,
+            rows: t_max / k,
+        });
+    }
+    match checkpoint_every {
+        Some(0) => Err(ScheduleError::ZeroInterval),
+        Some(every) if t_max / every > MAX_CHECKPOINTS => Err(ScheduleError::TooManyCheckpoints {
+            every,
+            t_max,
+            files: t_max / every,
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -55,7 +137,23 @@ impl std::fmt::Display for SampleSpec {
 }
 
 impl SampleSpec {
+    /// Checks K: `lin:K` needs K >= 1, `log:K` needs
+    /// 1 <= K <= [`MAX_LOG_PER_DECADE`] (a larger K would take forever to
+    /// list its times).
+    pub fn validate(&self) -> Result<(), SampleSpecError> {
+        let ok = match *self {
+            SampleSpec::Lin(k) => k >= 1,
+            SampleSpec::Log(k) => (1..=MAX_LOG_PER_DECADE).contains(&k),
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(SampleSpecError(self.to_string()))
+        }
+    }
+
     /// Sorted, distinct sample times in [0, t_max], including both ends.
+    /// The specification must be valid ([`SampleSpec::validate`]).
     pub fn times(&self, t_max: u64) -> Vec<u64> {
         let mut times = vec![0];
         match *self {
@@ -115,8 +213,28 @@ mod tests {
 
     #[test]
     fn bad_specs_are_refused() {
-        for s in ["lin:0", "log:0", "exp:3", "log", "lin:-1", "log:x"] {
+        for s in [
+            "lin:0", "log:0", "exp:3", "log", "lin:-1", "log:x", "log:1001",
+        ] {
             assert!(s.parse::<SampleSpec>().is_err(), "{s}");
         }
+        assert!(SampleSpec::Lin(0).validate().is_err());
+        assert!(SampleSpec::Log(u32::MAX).validate().is_err());
+        assert!(SampleSpec::Log(1000).validate().is_ok());
+    }
+
+    #[test]
+    fn schedules_within_the_limits_pass_and_others_say_why() {
+        check_schedule(SampleSpec::Log(20), 1 << 53, Some(1 << 40)).unwrap();
+        check_schedule(SampleSpec::Lin(1), MAX_SAMPLES, Some(1)).unwrap_err();
+        check_schedule(SampleSpec::Lin(1), MAX_SAMPLES, None).unwrap();
+        let e = check_schedule(SampleSpec::Lin(1), MAX_SAMPLES + 1, None).unwrap_err();
+        assert!(e.to_string().contains("sample rows"), "{e}");
+        let e = check_schedule(SampleSpec::Lin(0), 100, None).unwrap_err();
+        assert!(e.to_string().contains("lin:0"), "{e}");
+        let e = check_schedule(SampleSpec::Log(20), 100, Some(0)).unwrap_err();
+        assert_eq!(e, ScheduleError::ZeroInterval);
+        let e = check_schedule(SampleSpec::Log(20), 1 << 53, Some(1)).unwrap_err();
+        assert!(e.to_string().contains("checkpoint files"), "{e}");
     }
 }
