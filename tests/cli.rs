@@ -34,6 +34,13 @@ fn cellagg(args: &[&str]) -> Output {
     Command::new(BIN).args(args).output().unwrap()
 }
 
+/// Runs `args`, which must succeed.
+fn cellagg_ok(args: &[&str]) -> Output {
+    let o = cellagg(args);
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    o
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -327,42 +334,8 @@ fn interrupt_and_resume(engine: &str) {
     let dir = scratch(&format!("sigint-{engine}"));
     let cut = dir.join("interrupted");
     std::fs::create_dir_all(&cut).unwrap();
-    let child = Command::new(BIN)
-        .args([
-            "run",
-            "-q",
-            "--engine",
-            engine,
-            "--set",
-            "L=60",
-            "--set",
-            "n0=500",
-            "--set",
-            "beta=0.02",
-        ])
-        .args([
-            "--samples",
-            "lin:5",
-            "--t-max",
-            "10000000",
-            "--out",
-            path(&cut),
-        ])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     let series = cut.join("timeseries.csv");
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while std::fs::read_to_string(&series).map_or(0, |s| s.lines().count()) < 4 {
-        assert!(Instant::now() < deadline, "the run wrote no rows");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let o = child.wait_with_output().unwrap();
+    let o = interrupt(start_long_run(&cut, engine));
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{engine}: {err}");
     let ckpt = cut.join("checkpoint.ckpt");
@@ -562,8 +535,7 @@ fn a_used_folder_is_refused_and_force_removes_only_cellagg_files() {
     );
     assert_eq!(files(&dir), before, "a refused run changes nothing");
     args.push("--force");
-    let o = cellagg(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
+    cellagg_ok(&args);
     assert_eq!(
         files(&dir),
         [
@@ -614,8 +586,7 @@ fn a_full_disk_leaves_whole_rows_and_a_failed_run_json() {
         .map(|k| out.join(format!("checkpoint-{}.ckpt", 10 * k)))
         .find(|p| p.exists())
         .expect("a periodic checkpoint");
-    let o = cellagg(&["resume", "-q", path(&last)]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    cellagg_ok(&["resume", "-q", path(&last)]);
     let whole = dir.join("whole");
     let o = Command::new("sh")
         .args(["-c", &run(&whole)])
@@ -681,14 +652,13 @@ fn resume_checks_that_the_rows_belong_to_the_checkpoint() {
     );
     // The engine history: a switch at 40, then back to the kmc checkpoint
     // at 20, which continues the original trajectory exactly.
-    let o = cellagg(&[
+    cellagg_ok(&[
         "resume",
         "-q",
         path(&a.join("checkpoint-40.ckpt")),
         "--engine",
         "sweep",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let info: serde_json::Value = serde_json::from_str(&read(&a.join("run.json"))).unwrap();
     let engines = info["engines"].to_string();
     assert_eq!(
@@ -702,8 +672,7 @@ fn resume_checks_that_the_rows_belong_to_the_checkpoint() {
             .to_string()
     };
     assert_eq!(kind(60), "sweep");
-    let o = cellagg(&["resume", "-q", path(&a.join("checkpoint-20.ckpt"))]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    cellagg_ok(&["resume", "-q", path(&a.join("checkpoint-20.ckpt"))]);
     assert_eq!(read(&a.join("timeseries.csv")), original);
     assert_eq!(kind(40), "kmc");
     assert_eq!(kind(60), "kmc");
@@ -792,8 +761,7 @@ fn crafted_checkpoints_with_a_valid_checksum_are_refused_with_the_reason() {
         good.join("checkpoint.ckpt"),
     )
     .unwrap();
-    let o = cellagg(&["resume", "-q", path(&good.join("checkpoint.ckpt"))]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    cellagg_ok(&["resume", "-q", path(&good.join("checkpoint.ckpt"))]);
     let list = read(&fixtures.join("bad/errors.txt"));
     let mut n = 0;
     for line in list.lines().filter(|l| !l.starts_with('#')) {
@@ -872,8 +840,7 @@ fn same_seed_and_parameters_give_byte_identical_files_but_run_json() {
             path(out),
         ];
         args.extend_from_slice(&SMALL[..4]);
-        let o = cellagg(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
+        cellagg_ok(&args);
     };
     let (one, two) = (dir.join("ens-1"), dir.join("ens-2"));
     ensemble("1", &one);
@@ -896,8 +863,7 @@ fn messages_name_what_the_user_typed_and_say_it_once() {
         let out = dir.join(flag.trim_start_matches('-'));
         let mut args = vec!["run", "--t-max", "5", "--out", path(&out), flag, value];
         args.extend_from_slice(SMALL);
-        let o = cellagg(&args);
-        assert!(o.status.success(), "{flag} {value}: {}", stderr(&o));
+        cellagg_ok(&args);
         let seed = value.trim_start_matches("seed=");
         assert!(read(&out.join("run.json")).contains(&format!("\"seed\": {seed}")));
     }
@@ -954,8 +920,7 @@ fn fit_and_plot_refuse_inputs_older_than_their_data() {
     let dir = scratch("fresh");
     let run = dir.join("run");
     let ok = |args: &[&str]| {
-        let o = cellagg(args);
-        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        cellagg_ok(args);
     };
     // Enough samples for the fits.
     let system = ["-q", "--set", "L=40", "--set", "n0=160", "--t-max", "200"];

@@ -426,14 +426,13 @@ impl Session {
         let from_engine = sim.engine.kind();
         let past = past_run(from_dir, how.from, sim, how.samples)?;
         let mut notes = how.notes;
-        // The engine history up to the checkpoint, then the continuation.
+        // The engine history up to the checkpoint's stretch, then the
+        // continuation.
         let mut engines: Vec<Stretch> = match &past {
-            Some(old) if !old.engines.is_empty() => old
-                .engines
-                .iter()
-                .copied()
-                .filter(|s| s.from <= time)
-                .collect(),
+            Some(old) if !old.engines.is_empty() => {
+                let last = covering(&old.engines, from_engine, time).unwrap_or(0);
+                old.engines[..=last].to_vec()
+            }
             _ => vec![Stretch {
                 engine: from_engine,
                 from: if past.is_some() { 0.0 } else { time },
@@ -441,7 +440,7 @@ impl Session {
         };
         let history_changes = past
             .as_ref()
-            .is_some_and(|old| old.engines.iter().any(|s| s.from > time));
+            .is_some_and(|old| old.engines.len() > engines.len());
         let switch = how.engine.filter(|&k| k != from_engine);
         if let Some(kind) = switch {
             notes.push(format!(
@@ -720,12 +719,7 @@ fn past_run(
     let time = sim.time();
     let engine = sim.engine.kind();
     let stretches = &info.engines;
-    let covers = |i: usize| {
-        let s = stretches[i];
-        let end = stretches.get(i + 1).map_or(f64::INFINITY, |n| n.from);
-        s.engine == engine && s.from <= time && time <= end
-    };
-    if !stretches.is_empty() && !(0..stretches.len()).any(covers) {
+    if !stretches.is_empty() && covering(stretches, engine, time).is_none() {
         let history: Vec<String> = stretches
             .iter()
             .map(|s| format!("{} from t = {}", s.engine, s.from))
@@ -738,8 +732,18 @@ fn past_run(
     Ok(Some(info))
 }
 
-/// `key = a -> b` for every parameter that differs between `a` and `b`
-/// (but `t_max`).
+/// The last stretch of `stretches` in which `engine` ran at `time` (both
+/// ends included: at a switch, a checkpoint of either engine fits).
+fn covering(stretches: &[Stretch], engine: EngineKind, time: f64) -> Option<usize> {
+    (0..stretches.len()).rev().find(|&i| {
+        let s = stretches[i];
+        let end = stretches.get(i + 1).map_or(f64::INFINITY, |n| n.from);
+        s.engine == engine && s.from <= time && time <= end
+    })
+}
+
+/// `key = x there, y in the checkpoint` for every parameter that differs
+/// between `a` (a run.json's) and `b` (the checkpoint's), but `t_max`.
 fn differences(a: &Params, b: &Params) -> Vec<String> {
     let as_map = |p: &Params| match serde_json::to_value(p) {
         Ok(serde_json::Value::Object(m)) => m,
@@ -1003,5 +1007,31 @@ impl<O: Observer> Observer for WholeRows<O> {
             ),
         };
         Err(io::Error::new(error.kind(), message))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_checkpoint_at_an_engine_switch_fits_either_engine() {
+        use EngineKind::{Kmc, Sweep};
+        let history = [
+            Stretch {
+                engine: Kmc,
+                from: 0.0,
+            },
+            Stretch {
+                engine: Sweep,
+                from: 40.0,
+            },
+        ];
+        assert_eq!(covering(&history, Kmc, 20.0), Some(0));
+        assert_eq!(covering(&history, Kmc, 40.0), Some(0));
+        assert_eq!(covering(&history, Sweep, 40.0), Some(1));
+        assert_eq!(covering(&history, Sweep, 1e9), Some(1));
+        assert_eq!(covering(&history, Kmc, 40.5), None);
+        assert_eq!(covering(&history, Sweep, 39.0), None);
     }
 }
