@@ -124,7 +124,7 @@ fn edit(u: &mut Unstructured<'_>, doc: &mut Value) -> Result<()> {
                 o.remove(&k);
             }
         }
-        (1 | 2 | 3, Value::Array(a)) if !a.is_empty() => {
+        (1..=3, Value::Array(a)) if !a.is_empty() => {
             let j = u.choose_index(a.len())?;
             match kind {
                 1 => {
