@@ -47,8 +47,15 @@ const INTEGERS: [i128; 16] = [
 
 /// The payload of a seed (the bytes after the header line) and its version.
 fn payload(file: &[u8]) -> (u32, &[u8]) {
-    let end = file.iter().position(|&b| b == b'\n').expect("a header line");
-    let version = if file[..end].windows(9).any(|w| w == b"version=1") { 1 } else { 2 };
+    let end = file
+        .iter()
+        .position(|&b| b == b'\n')
+        .expect("a header line");
+    let version = if file[..end].windows(9).any(|w| w == b"version=1") {
+        1
+    } else {
+        2
+    };
     (version, &file[end + 1..])
 }
 
@@ -116,7 +123,9 @@ fn edit(u: &mut Unstructured<'_>, doc: &mut Value) -> Result<()> {
     let i = u.choose_index(count(doc))?;
     let kind = u.int_in_range(0..=4)?;
     let replacement = edge_value(u, doc)?;
-    let Some(target) = nth(doc, i) else { return Ok(()) };
+    let Some(target) = nth(doc, i) else {
+        return Ok(());
+    };
     match (kind, target) {
         (1, Value::Object(o)) if !o.is_empty() => {
             let k = o.keys().nth(u.choose_index(o.len())?).cloned();
@@ -163,9 +172,15 @@ fn run(data: &[u8]) -> Result<()> {
     for _ in 0..u.int_in_range(1..=8)? {
         edit(&mut u, &mut doc)?;
     }
-    let version = if u.arbitrary::<u8>()? < 16 { 3 - version } else { version };
+    let version = if u.arbitrary::<u8>()? < 16 {
+        3 - version
+    } else {
+        version
+    };
     let bytes = signed(version, &serde_json::to_vec(&doc).expect("JSON"));
-    let Ok(ck) = Checkpoint::decode(&bytes) else { return Ok(()) };
+    let Ok(ck) = Checkpoint::decode(&bytes) else {
+        return Ok(());
+    };
     // Keep allocations small: a valid L may ask for 2^31 sites.
     if ck.params.l > 64 {
         return Ok(());
@@ -176,7 +191,8 @@ fn run(data: &[u8]) -> Result<()> {
         assert!(times.len() as u64 <= cellagg::observe::schedule::MAX_SAMPLES + 2);
         let t = sim.time();
         sim.advance(t + 1.0);
-        sim.check_invariants().expect("a restored simulation stays consistent");
+        sim.check_invariants()
+            .expect("a restored simulation stays consistent");
     }
     Ok(())
 }
