@@ -21,7 +21,7 @@
 //! **Resuming.** A checkpoint at time t is written after every sample at or
 //! before t (see [`crate::run::driver::run`]), so a resume takes the samples
 //! after t only and keeps the rows at or before t of the original
-//! `timeseries.csv` and `sizes.csv` ([`carry_rows`]): the continued files
+//! `timeseries.csv` and `sizes.csv` ([`carry_checked`]): the continued files
 //! are byte-identical to those of an uninterrupted run. Before it writes
 //! anything, a resume checks that the run beside the checkpoint is the
 //! checkpoint's (its `run.json`: parameters but `t_max`, sample schedule,
@@ -380,7 +380,7 @@ impl Session {
     /// `how.from` (whose folder holds the run so far), with `how.engine`
     /// when given. Checks the request and that the run beside the
     /// checkpoint is its own (see the module docs); carries the rows up to
-    /// the checkpoint's time into `dir` ([`carry_rows`]); and writes
+    /// the checkpoint's time into `dir` ([`carry_checked`]); and writes
     /// `run.json` with the engine history and notes. `dir` is the
     /// checkpoint's folder (where records after the checkpoint's time of
     /// another trajectory are removed) or must be empty (see
@@ -468,7 +468,7 @@ impl Session {
                 times: &times,
                 row_at_time: row.as_deref(),
             };
-            let carried = carry_rows(from_dir, dir, &spec)?;
+            let carried = carry_checked(from_dir, dir, &spec)?;
             if carried == Carried::Missing && name == "timeseries.csv" {
                 let note = format!(
                     "no timeseries.csv next to {}: the rows up to t = {time} are missing",
@@ -780,7 +780,7 @@ fn expected_rows(sim: &Simulation, time: f64, times: &[u64]) -> (Option<String>,
     (Some(series), Some(sizes))
 }
 
-/// What [`carry_rows`] did.
+/// What [`carry_checked`] and [`carry_rows`] did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Carried {
     /// The original file was found; this many rows were kept.
@@ -789,7 +789,7 @@ pub enum Carried {
     Missing,
 }
 
-/// What [`carry_rows`] carries and checks.
+/// What [`carry_checked`] carries and checks.
 #[derive(Clone, Copy, Debug)]
 pub struct Carry<'a> {
     /// The file name (`timeseries.csv`, `sizes.csv`).
@@ -819,7 +819,11 @@ pub struct Carry<'a> {
 /// number of fields, a `t` that is not a whole number, times out of order),
 /// a sample time up to `time` has no row (or two, in a file of one row per
 /// time), or the rows at `time` are not `row_at_time`.
-pub fn carry_rows(from_dir: &Path, to_dir: &Path, c: &Carry<'_>) -> Result<Carried, SessionError> {
+pub fn carry_checked(
+    from_dir: &Path,
+    to_dir: &Path,
+    c: &Carry<'_>,
+) -> Result<Carried, SessionError> {
     let from = from_dir.join(c.name);
     let text = match std::fs::read(&from) {
         Ok(bytes) => bytes,
@@ -921,6 +925,41 @@ pub fn carry_rows(from_dir: &Path, to_dir: &Path, c: &Carry<'_>) -> Result<Carri
     let to = to_dir.join(c.name);
     write_atomic(&to, &out).map_err(at(&to))?;
     Ok(Carried::Rows(kept.len()))
+}
+
+/// [`carry_checked`] of `timeseries.csv` or `sizes.csv` (named by `name`,
+/// with this version's header) without a row to compare at `time`, for
+/// callers that keep their own provenance (the replicas of an ensemble): an
+/// unreadable or missing row is an `InvalidData` error whose text names
+/// the file and line.
+pub fn carry_rows(
+    from_dir: &Path,
+    to_dir: &Path,
+    name: &str,
+    time: f64,
+    times: &[u64],
+) -> io::Result<Carried> {
+    let header = match name {
+        "timeseries.csv" => timeseries_header(),
+        "sizes.csv" => SIZES_HEADER.to_string(),
+        _ => {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("{name}: not a file of sample rows"),
+            ));
+        }
+    };
+    let spec = Carry {
+        name,
+        header: &header,
+        time,
+        times,
+        row_at_time: None,
+    };
+    carry_checked(from_dir, to_dir, &spec).map_err(|e| match e {
+        SessionError::Io { ref error, .. } => io::Error::new(error.kind(), e.to_string()),
+        e => io::Error::new(io::ErrorKind::InvalidData, e.to_string()),
+    })
 }
 
 /// What to do with a file whose write failed.
