@@ -84,7 +84,8 @@ fn engines(c: &mut Criterion) {
     for scenario in scenarios() {
         let params = scenario.params;
         params.validate().expect("benchmark parameters are valid");
-        let mut start = Simulation::new(&params, EngineKind::KmcAttempts).expect("valid parameters");
+        let mut start =
+            Simulation::new(&params, EngineKind::KmcAttempts).expect("valid parameters");
         start.advance(scenario.start as f64);
         let mut group = c.benchmark_group(scenario.group);
         group

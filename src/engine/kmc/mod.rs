@@ -305,7 +305,8 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
                     self.rolls.leave(from);
                     self.rolls.reach(target);
                 }
-                self.rolls.touch(state, from, target);
+                self.rolls
+                    .update_pair::<P, R>(state, &self.physics, from, target);
             }
             Outcome::Moved { dir } => {
                 let back = crate::model::lattice::DIRS.len() - 1 - dir as usize;

@@ -397,12 +397,12 @@ impl RollWeights {
             .expect("a Moore row has 8 sites");
         let mut empty = 0;
         let mut sum = 0.0;
-        for (d, &s) in ring.iter().enumerate() {
+        for (&s, &own) in ring.iter().zip(&self.own) {
             if s == NO_SITE || cells[s as usize] != NONE {
                 continue;
             }
             let at_target = self.table.key(counts[s as usize].map(i32::from));
-            let acc = self.table.get(at_cell, at_target, self.own[d]);
+            let acc = self.table.get(at_cell, at_target, own);
             empty += 1;
             sum += acc;
             each(s, acc);
@@ -450,6 +450,54 @@ impl RollWeights {
             ay + dy.min(0) - r,
             ay + dy.max(0) + r,
         ]
+    }
+
+    /// Recomputes now the weight of every cell of a rejection-free cluster
+    /// within reach + 1 of site `a` or `b`, neighbours (a rolling move from
+    /// `a` to `b`): [`RollWeights::touch`] and [`RollWeights::flush`] in one
+    /// pass, since a window met once holds each cell once. On a lattice
+    /// narrower than the window, which would meet cells twice, it marks them
+    /// instead, for `flush`.
+    pub fn update_pair<P: Physics, R: Rolling>(
+        &mut self,
+        state: &State,
+        physics: &P,
+        a: u32,
+        b: u32,
+    ) {
+        let window = self.window(&state.lattice, a, b);
+        let l = state.lattice.side() as i32;
+        if window[1] - window[0] + 1 >= l || window[3] - window[2] + 1 >= l {
+            self.touch_rect(state, window);
+            return;
+        }
+        let periodic = state.lattice.boundary() == Boundary::Periodic;
+        let clusters = &state.clusters;
+        let cells = clusters.site_cells();
+        let mut last: Option<(u32, Option<f64>)> = None;
+        let mut changed = std::mem::take(&mut self.batch);
+        changed.clear();
+        let this = &*self;
+        this.sites.for_each_in(window, periodic, |s| {
+            let c = cells[s as usize];
+            let id = clusters.cluster_of(c);
+            let f = match last {
+                Some((last_id, f)) if last_id == id => f,
+                _ => {
+                    let f = factor::<P, R>(physics, clusters.size(id));
+                    last = Some((id, f));
+                    f
+                }
+            };
+            let w = f.map_or(0.0, |f| this.cell_weight(state, physics, f, c));
+            if w.to_bits() != this.tree.get(c as usize).to_bits() {
+                changed.push((c as usize, w));
+            }
+        });
+        for &(c, w) in &changed {
+            self.tree.set(c, w);
+        }
+        self.batch = changed;
     }
 
     /// Marks every cell of a rejection-free cluster within reach + 1 of site
