@@ -319,3 +319,39 @@ fn invariant_checks_change_neither_rows_nor_checkpoints() {
         }
     }
 }
+
+/// A run written by 2122cf3 (format-version-1 checkpoint, a `timeseries.csv`
+/// with the controls' `disconnected` column last) continues in a copy of its
+/// folder: the carried rows lose that column, and the whole series equals a
+/// fresh run of today's build (the sweep engine's trajectories did not
+/// change).
+#[test]
+fn a_run_of_an_earlier_build_resumes_in_its_folder() {
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/v1-run");
+    let dir = scratch("v1-run");
+    for name in ["checkpoint.ckpt", "run.json", "timeseries.csv", "sizes.csv"] {
+        std::fs::copy(fixture.join(name), dir.join(name)).unwrap();
+    }
+    assert!(
+        read(&dir.join("timeseries.csv"))
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",disconnected")
+    );
+    let sim = resume(&checkpoint::final_path(&dir), &dir, Some(40));
+    assert_eq!(sim.time(), 40.0);
+    let params = Params {
+        l: 20,
+        n0: 30,
+        t_max: 40,
+        ..Params::default()
+    };
+    let fresh = scratch("v1-run-fresh");
+    full_run(&fresh, EngineKind::Sweep, &params, SampleSpec::Lin(5), None);
+    assert_eq!(
+        read(&dir.join("timeseries.csv")),
+        read(&fresh.join("timeseries.csv"))
+    );
+    assert_eq!(read(&dir.join("sizes.csv")), read(&fresh.join("sizes.csv")));
+}

@@ -780,6 +780,11 @@ fn expected_rows(sim: &Simulation, time: f64, times: &[u64]) -> (Option<String>,
     (Some(series), Some(sizes))
 }
 
+/// The last column of `timeseries.csv` written by earlier builds (up to
+/// 2122cf3: the validation controls' count of disconnected clusters), which
+/// a resume drops.
+const LEGACY_COLUMN: &str = "disconnected";
+
 /// What [`carry_checked`] and [`carry_rows`] did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Carried {
@@ -844,7 +849,12 @@ pub fn carry_checked(
     };
     let mut lines = text.split_inclusive(|&b| b == b'\n');
     let header = lines.next().unwrap_or_default();
-    if header.strip_suffix(b"\n") != Some(c.header.as_bytes()) {
+    // A series written before the controls' `disconnected` column left
+    // `timeseries.csv` ends with it (always 0 in a run of the model): its
+    // rows are carried without it.
+    let legacy = format!("{},{LEGACY_COLUMN}", c.header);
+    let strip_last = header.strip_suffix(b"\n") == Some(legacy.as_bytes());
+    if header.strip_suffix(b"\n") != Some(c.header.as_bytes()) && !strip_last {
         return Err(bad(
             1,
             format!(
@@ -854,9 +864,9 @@ pub fn carry_checked(
             ),
         ));
     }
-    let fields = c.header.split(',').count();
+    let fields = c.header.split(',').count() + usize::from(strip_last);
     let one_row_per_time = c.name == "timeseries.csv";
-    let mut out: Vec<u8> = header.to_vec();
+    let mut out: Vec<u8> = format!("{}\n", c.header).into_bytes();
     let mut at_time = String::new();
     let mut kept: Vec<u64> = Vec::new();
     let mut last: Option<u64> = None;
@@ -874,6 +884,21 @@ pub fn carry_checked(
                 format!("an unreadable row ({n} fields, the header has {fields})"),
             ));
         }
+        let row = if strip_last {
+            match row.rsplit_once(',') {
+                Some((kept, "0")) => kept,
+                _ => {
+                    return Err(bad(
+                        number,
+                        format!("a {LEGACY_COLUMN} count other than 0 (not a run of the model)"),
+                    ));
+                }
+            }
+        } else {
+            row
+        };
+        let line = format!("{row}\n");
+        let line = line.as_bytes();
         let t: u64 = row
             .split(',')
             .next()
