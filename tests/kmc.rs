@@ -402,6 +402,53 @@ fn next_state_change_of_rejection_free_rolling_equals_attempts() {
     }
 }
 
+/// Random small systems and a seed: both neighbourhoods and boundaries,
+/// sparse to crowded, finite and infinite n_c, mu = 0 (every cluster
+/// immobile), eps with zero and negative entries.
+fn small_systems() -> impl Strategy<Value = (Params, u64)> {
+    (
+        (7usize..13, 0.05f64..0.6),
+        prop_oneof![Just(0.0), Just(1.0), 0.0f64..1.0],
+        prop_oneof![Just(0.0), 0.0f64..0.6, 0.6f64..3.0],
+        prop_oneof![
+            Just(CriticalSize::Infinite),
+            (1u64..8).prop_map(CriticalSize::Finite)
+        ],
+        prop_oneof![
+            Just([3.0, 2.0, 1.0]),
+            Just([2.0, 0.0, -1.0]),
+            Just([0.0, 0.0, 0.0]),
+            prop::array::uniform3(-4.0f64..4.0)
+        ],
+        (any::<bool>(), any::<bool>()),
+        any::<u64>(),
+    )
+        .prop_map(
+            |((l, density), mu, beta, n_c, eps, (walls, shells), seed)| {
+                let params = Params {
+                    l,
+                    n0: ((density * (l * l) as f64) as usize).max(1),
+                    mu,
+                    beta,
+                    n_c,
+                    eps,
+                    boundary: if walls {
+                        Boundary::Walls
+                    } else {
+                        Boundary::Periodic
+                    },
+                    neighbourhood: if shells {
+                        Neighbourhood::Shells
+                    } else {
+                        Neighbourhood::Rings
+                    },
+                    ..Params::default()
+                };
+                (params, seed)
+            },
+        )
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 96,
@@ -415,33 +462,7 @@ proptest! {
     /// and boundaries, finite and infinite n_c, mu = 0 (every cluster
     /// immobile), eps with zero and negative entries.
     #[test]
-    fn rejection_free_weights_are_exact_after_every_event(
-        l in 7usize..13,
-        density in 0.05f64..0.6,
-        mu in prop_oneof![Just(0.0), Just(1.0), 0.0f64..1.0],
-        beta in prop_oneof![Just(0.0), 0.0f64..0.6, 0.6f64..3.0],
-        n_c in prop_oneof![Just(CriticalSize::Infinite), (1u64..8).prop_map(CriticalSize::Finite)],
-        eps in prop_oneof![
-            Just([3.0, 2.0, 1.0]),
-            Just([2.0, 0.0, -1.0]),
-            Just([0.0, 0.0, 0.0]),
-            prop::array::uniform3(-4.0f64..4.0)
-        ],
-        walls in any::<bool>(),
-        shells in any::<bool>(),
-        seed in any::<u64>(),
-    ) {
-        let params = Params {
-            l,
-            n0: ((density * (l * l) as f64) as usize).max(1),
-            mu,
-            beta,
-            n_c,
-            eps,
-            boundary: if walls { Boundary::Walls } else { Boundary::Periodic },
-            neighbourhood: if shells { Neighbourhood::Shells } else { Neighbourhood::Rings },
-            ..Params::default()
-        };
+    fn rejection_free_weights_are_exact_after_every_event((params, seed) in small_systems()) {
         let mut rng = rng(seed);
         let mut state = State::new(&params, &mut rng).expect("valid parameters");
         let mut kmc = Kmc::new(&state, 0.0);
@@ -492,29 +513,11 @@ proptest! {
         failure_persistence: None,
         ..ProptestConfig::default()
     })]
-    /// After every event the maintained total rate and the size filing equal
-    /// a recomputation from scratch, on random small systems.
+    /// After every event of `kmc-attempts` the maintained total rate and the
+    /// size filing equal a recomputation from scratch, on random small
+    /// systems.
     #[test]
-    fn rate_bookkeeping_is_exact_after_every_event(
-        l in 7usize..13,
-        density in 0.05f64..0.5,
-        mu in prop_oneof![Just(0.0), Just(1.0), 0.0f64..1.0],
-        beta in prop_oneof![Just(0.0), 0.0f64..0.6],
-        n_c in prop_oneof![Just(CriticalSize::Infinite), (1u64..8).prop_map(CriticalSize::Finite)],
-        walls in any::<bool>(),
-        shells in any::<bool>(),
-        seed in any::<u64>(),
-    ) {
-        let params = Params {
-            l,
-            n0: ((density * (l * l) as f64) as usize).max(1),
-            mu,
-            beta,
-            n_c,
-            boundary: if walls { Boundary::Walls } else { Boundary::Periodic },
-            neighbourhood: if shells { Neighbourhood::Shells } else { Neighbourhood::Rings },
-            ..Params::default()
-        };
+    fn rate_bookkeeping_is_exact_after_every_event((params, seed) in small_systems()) {
         let mut rng = rng(seed);
         let mut state = State::new(&params, &mut rng).expect("valid parameters");
         let mut kmc = KmcAttempts::new(&state, 0.0);
