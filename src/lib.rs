@@ -17,7 +17,8 @@
 //! Layers, each a folder, imports only downwards: [`model`] (M1-M7) ->
 //! [`engine`] (M5, M8) -> [`observe`] (M9) -> [`io`] -> [`run`]; beside
 //! them [`analysis`] (M10 fits) and, on top, [`validate`] (the validation
-//! suite and its positive controls) and the command line.
+//! suite and its positive controls), [`paper`] (the reproduction of the
+//! paper's figures and claims) and the command line.
 //!
 //! A simulation from typed parameters, one sample of its observables, and
 //! an output folder written by the same session code as `cellagg run`:
@@ -57,6 +58,7 @@ pub mod engine;
 pub mod io;
 pub mod model;
 pub mod observe;
+pub mod paper;
 pub mod run;
 pub mod validate;
 

@@ -1,20 +1,27 @@
 //! Eq. 3 of docs/model.md M10: `dN/dt = -K N (N - 1)`, its solution N(t)
 //! ([`n_theory`]) and the least-squares fit of the rate constant K to the
-//! early decay of a sampled N(t) ([`fit_k`]).
+//! early decay of a sampled N(t) ([`fit_k`]); and, an addition to the
+//! paper, a model with a plateau, `N(t) = N_inf + (N0 - N_inf) / (1 + K N0 t)`
+//! ([`plateau_theory`], [`fit_plateau`]), fitted to the whole series: Eq. 3
+//! falls to one cluster, while the simulated N(t) levels off once every
+//! cluster has reached n_c and stopped moving.
 //!
 //! Conventions are those of [`crate::analysis`]: time in sweeps, K per sweep
 //! per cluster, log residuals `ln N_model - ln N_data`, K fitted as ln K.
+//! Eq. 3 is meant only inside its fit window: a curve drawn past it would
+//! fall far below a simulated N(t) that has levelled off.
 //!
 //! Cost: [`n_theory`] is O(1); [`fit_k`] is a one-parameter
 //! Levenberg-Marquardt with an analytic Jacobian, O(samples) per iteration
-//! (microseconds in all).
+//! (microseconds in all); [`fit_plateau`] a two-parameter one with a
+//! finite-difference Jacobian.
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::storage::Owned;
 use nalgebra::{DMatrix, DVector, Dyn, OMatrix, U1, Vector1};
 use serde::{Deserialize, Serialize};
 
-use super::lsq::{Convergence, FitData, rms, standard_errors};
+use super::lsq::{Convergence, FitData, fit_in_box, rms, standard_errors};
 use super::series::{SeriesError, WindowSource, check_series, choose_window};
 
 /// Default early window of the K fit: from t = 0 up to and including the
@@ -62,6 +69,7 @@ pub struct KFit {
     /// Rate constant K, per sweep per cluster.
     pub k: f64,
     /// Standard error of K.
+    #[serde(with = "super::lsq::nan_as_null")]
     pub k_se: f64,
     /// N0 = N at t = 0 (data, not fitted).
     pub n0: f64,
@@ -85,6 +93,157 @@ impl KFit {
 /// Evaluated as `1 / (-expm1(-K t) + exp(-K t)/N0)`, accurate for small K t.
 pub fn n_theory(t: f64, k: f64, n0: f64) -> f64 {
     1.0 / denominator(t, k, n0)
+}
+
+/// The integral of Eq. 3's N from 0 to `t`:
+/// `[K t + ln(1 + (N0 - 1)(1 - e^{-K t}))] / K` (`N0 t` for K = 0), computed
+/// without cancellation. Used by Eq. 4, whose growth term is K N(t).
+pub fn n_integral(t: f64, k: f64, n0: f64) -> f64 {
+    if k == 0.0 {
+        return n0 * t;
+    }
+    let x = k * t;
+    (x + ((n0 - 1.0) * -(-x).exp_m1()).ln_1p()) / k
+}
+
+/// The plateau model: `N(t) = N_inf + (N0 - N_inf) / (1 + K N0 t)`.
+pub fn plateau_theory(t: f64, k: f64, n0: f64, n_inf: f64) -> f64 {
+    n_inf + (n0 - n_inf) / (1.0 + k * n0 * t)
+}
+
+/// Result of the plateau fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlateauFit {
+    /// Rate constant K, per sweep per cluster.
+    pub k: f64,
+    /// Standard error of K.
+    #[serde(with = "super::lsq::nan_as_null")]
+    pub k_se: f64,
+    /// The plateau N_inf, clusters.
+    pub n_inf: f64,
+    /// Standard error of N_inf.
+    #[serde(with = "super::lsq::nan_as_null")]
+    pub n_inf_se: f64,
+    /// N0 = N at t = 0 (data, not fitted).
+    pub n0: f64,
+    /// The data fitted (every t > 0 with a finite N) and the residuals.
+    #[serde(flatten)]
+    pub data: FitData,
+    /// What the optimiser reported.
+    #[serde(flatten)]
+    pub convergence: Convergence,
+}
+
+impl PlateauFit {
+    /// The fitted N(t).
+    pub fn n_at(&self, t: f64) -> f64 {
+        plateau_theory(t, self.k, self.n0, self.n_inf)
+    }
+}
+
+/// Least-squares fit of the plateau model to every sample with t > 0 and a
+/// finite N (same input rules as [`fit_k`]); K is searched within a factor
+/// 10^4 of the start, N_inf between min N / 100 and N0.
+pub fn fit_plateau(t: &[f64], n: &[f64]) -> Result<PlateauFit, KFitError> {
+    let (n0, ts, ns, skipped) = decay_points(t, n, (0.0, f64::INFINITY))?;
+    let window = (0.0, t[t.len() - 1]);
+    let n_min = ns.iter().copied().fold(f64::INFINITY, f64::min);
+    // K from the first half of the decay, as if N_inf were 0.
+    let half = ts
+        .iter()
+        .zip(&ns)
+        .find(|&(_, &v)| v <= 0.5 * (n0 + n_min))
+        .map_or(ts[ts.len() - 1], |(&t, _)| t);
+    let k0 = (1.0 / (n0 * half)).max(1e-300);
+    let residuals = |p: &[f64]| -> Vec<f64> {
+        ts.iter()
+            .zip(&ns)
+            .map(|(&t, &v)| plateau_theory(t, p[0], n0, p[1]).ln() - v.ln())
+            .collect()
+    };
+    let lo = [k0 * 1e-4, (n_min / 100.0).max(1e-6)];
+    let hi = [k0 * 1e4, n0];
+    let starts: Vec<Vec<f64>> = [0.3, 1.0, 3.0]
+        .iter()
+        .flat_map(|&f| [0.3, 0.9].map(|g| vec![k0 * f, (g * n_min).max(lo[1])]))
+        .collect();
+    let fit = fit_in_box(&residuals, &lo, &hi, &starts);
+    if fit.se.iter().any(|s| s.is_nan()) && !fit.at_bound.iter().any(|&b| b) {
+        return Err(KFitError::Singular);
+    }
+    let (k, n_inf) = (fit.params[0], fit.params[1]);
+    Ok(PlateauFit {
+        k,
+        k_se: fit.se[0],
+        n_inf,
+        n_inf_se: fit.se[1],
+        n0,
+        data: FitData {
+            window,
+            window_source: WindowSource::DefaultAll,
+            points: ts.len(),
+            skipped,
+            rms_log_residual: rms(fit.residuals.iter().copied()),
+            rms_residual: rms(ts
+                .iter()
+                .zip(&ns)
+                .map(|(&t, &v)| plateau_theory(t, k, n0, n_inf) - v)),
+        },
+        convergence: fit.convergence,
+    })
+}
+
+/// The checked input of a decay fit: N0, then the times and values with
+/// `t > 0` inside `window` whose N is finite (each >= 1), and how many were
+/// skipped as NaN; at least [`MIN_K_POINTS`].
+fn decay_points(
+    t: &[f64],
+    n: &[f64],
+    window: (f64, f64),
+) -> Result<(f64, Vec<f64>, Vec<f64>, usize), KFitError> {
+    check_series(t, n)?;
+    if t[0] != 0.0 {
+        return Err(KFitError::FirstTimeNotZero { t0: t[0] });
+    }
+    let n0 = n[0];
+    if !(n0.is_finite() && n0 > 1.0) {
+        return Err(KFitError::BadValue {
+            t: 0.0,
+            value: n0,
+            valid: "N0 = N(0) must be finite and > 1",
+        });
+    }
+    let mut ts = Vec::new();
+    let mut ns = Vec::new();
+    let mut skipped = 0;
+    for (&ti, &ni) in t.iter().zip(n) {
+        if ti <= 0.0 || ti < window.0 || ti > window.1 {
+            continue;
+        }
+        if ni.is_nan() {
+            skipped += 1;
+            continue;
+        }
+        if !(ni.is_finite() && ni >= 1.0) {
+            return Err(KFitError::BadValue {
+                t: ti,
+                value: ni,
+                valid: "a cluster count must be finite and >= 1",
+            });
+        }
+        ts.push(ti);
+        ns.push(ni);
+    }
+    if ts.len() < MIN_K_POINTS {
+        return Err(SeriesError::TooFewPoints {
+            have: ts.len(),
+            need: MIN_K_POINTS,
+            lo: window.0,
+            hi: window.1,
+        }
+        .into());
+    }
+    Ok((n0, ts, ns, skipped))
 }
 
 /// `1/N(t)`, computed without cancellation.
@@ -154,17 +313,7 @@ impl LeastSquaresProblem<f64, Dyn, U1> for KProblem {
 /// Residuals are `ln N(t_i) - ln n_i`; at least 2 points are needed.
 pub fn fit_k(t: &[f64], n: &[f64], window: Option<(f64, f64)>) -> Result<KFit, KFitError> {
     check_series(t, n)?;
-    if t[0] != 0.0 {
-        return Err(KFitError::FirstTimeNotZero { t0: t[0] });
-    }
     let n0 = n[0];
-    if !(n0.is_finite() && n0 > 1.0) {
-        return Err(KFitError::BadValue {
-            t: 0.0,
-            value: n0,
-            valid: "N0 = N(0) must be finite and > 1",
-        });
-    }
     let (window, window_source) = choose_window(window, || {
         let threshold = DEFAULT_K_FRACTION * n0;
         let hi = t
@@ -179,36 +328,7 @@ pub fn fit_k(t: &[f64], n: &[f64], window: Option<(f64, f64)>) -> Result<KFit, K
             },
         )
     })?;
-    let mut ts = Vec::new();
-    let mut ns = Vec::new();
-    let mut skipped = 0;
-    for (&ti, &ni) in t.iter().zip(n) {
-        if ti <= 0.0 || ti < window.0 || ti > window.1 {
-            continue;
-        }
-        if ni.is_nan() {
-            skipped += 1;
-            continue;
-        }
-        if !(ni.is_finite() && ni >= 1.0) {
-            return Err(KFitError::BadValue {
-                t: ti,
-                value: ni,
-                valid: "a cluster count must be finite and >= 1",
-            });
-        }
-        ts.push(ti);
-        ns.push(ni);
-    }
-    if ts.len() < MIN_K_POINTS {
-        return Err(SeriesError::TooFewPoints {
-            have: ts.len(),
-            need: MIN_K_POINTS,
-            lo: window.0,
-            hi: window.1,
-        }
-        .into());
-    }
+    let (n0, ts, ns, skipped) = decay_points(t, n, window)?;
     // Start: median of the pointwise inversions of N(t),
     // K_i = [ln(1 - 1/N0) - ln(1 - 1/n_i)] / t_i, valid for 1 < n_i < N0.
     let mut guesses: Vec<f64> = ts
@@ -315,6 +435,36 @@ mod tests {
         assert_eq!(fit.data.window, (0.0, 30.0));
         assert_relative_eq!(fit.k, 1e-3, max_relative = 0.05);
         assert!((fit.k - 1e-3).abs() < 4.0 * fit.k_se, "{fit:?}");
+    }
+
+    #[test]
+    fn n_integral_is_the_primitive_of_n() {
+        for &(k, n0) in &[(1e-5, 1500.0), (1e-3, 1000.0), (0.0, 50.0)] {
+            assert_eq!(n_integral(0.0, k, n0), 0.0);
+            for &t in &[0.5, 10.0, 300.0, 3e6] {
+                let h = 1e-5 * t;
+                let d = (n_integral(t + h, k, n0) - n_integral(t - h, k, n0)) / (2.0 * h);
+                assert_relative_eq!(d, n_theory(t, k, n0), max_relative = 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn plateau_fit_recovers_k_and_the_plateau() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let t = log_times();
+        let exact: Vec<f64> = t
+            .iter()
+            .map(|&t| plateau_theory(t, 2e-5, 2000.0, 100.0))
+            .collect();
+        let mut n = crate::analysis::synthetic::noisy(&exact, 0.02, &mut rng);
+        n[0] = 2000.0;
+        let fit = fit_plateau(&t, &n).unwrap();
+        assert_relative_eq!(fit.k, 2e-5, max_relative = 0.05);
+        assert_relative_eq!(fit.n_inf, 100.0, max_relative = 0.05);
+        assert!((fit.n_inf - 100.0).abs() < 4.0 * fit.n_inf_se, "{fit:?}");
+        assert_eq!(fit.data.points, t.len() - 1);
+        assert_eq!(fit.n_at(0.0), 2000.0);
     }
 
     #[test]

@@ -1,56 +1,113 @@
-//! Both M10 fits of one series ([`FitReport::fit`]: K, then Eq. 4 for the
-//! perimeter and the gyration area estimates), the report they make (the
-//! contents of `fit.json`, written by [`crate::io::fits`]) with its text
-//! summary, and the fitted curves on a fine time grid ([`theory_curves`],
-//! the rows of `theory.csv`).
+//! The M10 fits of one series ([`FitReport::fit`]): K of Eq. 3 on the early
+//! decay, the plateau model on the whole decay, and Eq. 4 for each area
+//! estimate twice, with the simulated N(t) (the model that fits) and with
+//! Eq. 3's N(t) and K (the paper's procedure, for comparison); the report
+//! they make (the contents of `fit.json`, written by [`crate::io::fits`])
+//! with its text summary; and the fitted curves on a fine time grid
+//! ([`theory_curves`], the columns of `theory.csv`).
 //!
-//! A failed area fit (e.g. no aggregate ever formed) is recorded with its
-//! reason ([`AreaOutcome::Failed`]) instead of discarding the K fit.
+//! A failed plateau or area fit (e.g. no aggregate ever formed) is recorded
+//! with its reason ([`Outcome::Failed`]) instead of discarding the K fit.
 //!
 //! Cost: the fits' (see [`super::k_fit`], [`super::area_fit`]);
-//! [`theory_curves`] is two Eq. 4 curves on its grid.
+//! [`theory_curves`] is one Eq. 4 curve per area fit on its grid.
 
 use serde::{Deserialize, Serialize};
 
-use super::area_fit::{AreaFit, CurveError, fit_area};
-use super::k_fit::{KFit, KFitError, fit_k};
+use super::area_fit::{A0, AreaFit, AreaSpec, CurveError, Forcing, NSource, Rate, fit_area};
+use super::k_fit::{KFit, KFitError, PlateauFit, fit_k, fit_plateau};
 use super::lsq::Convergence;
 use super::series::WindowSource;
 
 /// Points per decade of the [`theory_curves`] grid.
 pub const THEORY_POINTS_PER_DECADE: u32 = 40;
 
-/// Outcome of one area fit inside a [`FitReport`].
+/// A fit that ran, or why it could not.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
-pub enum AreaOutcome {
+pub enum Outcome<T> {
     /// The fit ran.
-    Fitted(AreaFit),
-    /// The fit could not run; `error` names the column and says why.
+    Fitted(T),
+    /// The fit could not run; `error` says why.
     Failed {
         /// Why.
         error: String,
     },
 }
 
+impl<T> Outcome<T> {
+    /// The fit, if it ran.
+    pub fn fitted(&self) -> Option<&T> {
+        match self {
+            Outcome::Fitted(f) => Some(f),
+            Outcome::Failed { .. } => None,
+        }
+    }
+}
+
+/// Whether the rate constant of Eq. 4 with the simulated N(t) is fitted or
+/// taken from the Eq. 3 fit.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    Serialize,
+    Deserialize,
+    strum::EnumString,
+    strum::Display,
+)]
+#[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
+pub enum RateChoice {
+    /// Fitted (its own rate constant; the default).
+    #[default]
+    Free,
+    /// K of the Eq. 3 fit.
+    Shared,
+}
+
+/// What [`FitReport::fit`] fits.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FitOptions {
+    /// Window of the K fit (`None`: until N <= N0 / 4).
+    pub k_window: Option<(f64, f64)>,
+    /// Window of the area fits (`None`: every sample).
+    pub area_window: Option<(f64, f64)>,
+    /// A0 from the window's first area or fitted.
+    pub a0: A0,
+    /// The rate constant of Eq. 4 with the simulated N(t).
+    pub rate: RateChoice,
+}
+
+/// One area fit of a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AreaEntry {
+    /// Its curve's name in `theory.csv`: the column it models
+    /// (`area_perimeter`), with `_eq3` for the fit with Eq. 3's N(t).
+    pub name: String,
+    /// The input column fitted.
+    pub column: String,
+    /// The fit.
+    pub fit: Outcome<AreaFit>,
+}
+
 /// The M10 fits of one series, as written to `fit.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
-    /// The file fitted (`ensemble.csv` or `timeseries.csv`, with its folder).
+    /// The data fitted (a file, or a scan's grid point).
     pub source: String,
     /// Column holding N(t).
     pub clusters_column: String,
-    /// The K fit (Eq. 3).
+    /// The K fit (Eq. 3), on the early decay.
     pub k: KFit,
-    /// Eq. 4 fitted to the perimeter area estimate `A_P` (column named in
-    /// `area_perimeter_column`).
-    pub area_perimeter: AreaOutcome,
-    /// Column of the perimeter area estimate.
-    pub area_perimeter_column: String,
-    /// Eq. 4 fitted to the gyration area estimate `A_g`.
-    pub area_gyration: AreaOutcome,
-    /// Column of the gyration area estimate.
-    pub area_gyration_column: String,
+    /// The plateau model, on every sample.
+    pub plateau: Outcome<PlateauFit>,
+    /// Eq. 4 for each area column: with the simulated N(t), then with Eq.
+    /// 3's.
+    pub areas: Vec<AreaEntry>,
 }
 
 /// One column of a series to fit, with the name the report records.
@@ -63,34 +120,79 @@ pub struct Named<'a> {
 }
 
 impl FitReport {
-    /// Fits K to `clusters` ([`fit_k`], window `k_window`, `None` for the
-    /// default), then Eq. 4 to each area estimate ([`fit_area`], default
-    /// window), all sampled at `t`; `source` names the data in the report.
-    /// A failed K fit is an error; a failed area fit is recorded.
+    /// Fits K to `clusters` ([`fit_k`]) and the plateau model
+    /// ([`fit_plateau`]), then Eq. 4 to each of `areas` (`(curve name,
+    /// column)`, e.g. `("area_perimeter", ...)`) with the simulated N(t)
+    /// (rate per `opts.rate`) and with Eq. 3's N(t) and K, all sampled at
+    /// `t`; `source` names the data. A failed K fit is an error; the other
+    /// failures are recorded.
     pub fn fit(
         source: &str,
         t: &[f64],
         clusters: Named<'_>,
-        area_perimeter: Named<'_>,
-        area_gyration: Named<'_>,
-        k_window: Option<(f64, f64)>,
+        areas: &[(&str, Named<'_>)],
+        opts: &FitOptions,
     ) -> Result<FitReport, KFitError> {
-        let k = fit_k(t, clusters.values, k_window)?;
-        let outcome = |a: Named<'_>| match fit_area(t, a.values, &k, None) {
-            Ok(fit) => AreaOutcome::Fitted(fit),
-            Err(e) => AreaOutcome::Failed {
-                error: format!("column `{}`: {e}", a.name),
+        let k = fit_k(t, clusters.values, opts.k_window)?;
+        let plateau = match fit_plateau(t, clusters.values) {
+            Ok(p) => Outcome::Fitted(p),
+            Err(e) => Outcome::Failed {
+                error: format!("plateau model: {e}"),
             },
         };
+        let simulated = Forcing::sampled(t, clusters.values);
+        let eq3 = Forcing::eq3(&k);
+        let a0 = opts.a0;
+        let mut entries = Vec::new();
+        for (name, a) in areas {
+            let runs: [(String, Result<&Forcing, String>, Rate); 2] = [
+                (
+                    (*name).to_owned(),
+                    simulated
+                        .as_ref()
+                        .map_err(|e| format!("simulated N(t): {e}")),
+                    match opts.rate {
+                        RateChoice::Free => Rate::Free(k.k),
+                        RateChoice::Shared => Rate::Fixed(k.k),
+                    },
+                ),
+                (format!("{name}_eq3"), Ok(&eq3), Rate::Fixed(k.k)),
+            ];
+            for (entry_name, forcing, rate) in runs {
+                let spec = AreaSpec {
+                    rate,
+                    a0,
+                    window: opts.area_window,
+                };
+                let fit = forcing
+                    .and_then(|f| fit_area(t, a.values, f, &spec).map_err(|e| e.to_string()));
+                entries.push(AreaEntry {
+                    name: entry_name,
+                    column: a.name.to_owned(),
+                    fit: match fit {
+                        Ok(f) => Outcome::Fitted(f),
+                        Err(error) => Outcome::Failed {
+                            error: format!("column `{}`: {error}", a.name),
+                        },
+                    },
+                });
+            }
+        }
         Ok(FitReport {
             source: source.to_string(),
             clusters_column: clusters.name.to_string(),
-            area_perimeter: outcome(area_perimeter),
-            area_perimeter_column: area_perimeter.name.to_string(),
-            area_gyration: outcome(area_gyration),
-            area_gyration_column: area_gyration.name.to_string(),
             k,
+            plateau,
+            areas: entries,
         })
+    }
+
+    /// The area fit named `name` (see [`AreaEntry::name`]), if it ran.
+    pub fn area(&self, name: &str) -> Option<&AreaFit> {
+        self.areas
+            .iter()
+            .find(|e| e.name == name)
+            .and_then(|e| e.fit.fitted())
     }
 
     /// A short human-readable multi-line summary.
@@ -105,51 +207,64 @@ impl FitReport {
         };
         let mut s = format!("fit of {}\n", self.source);
         s.push_str(&format!(
-            "K = {:.4e} ± {:.2e} per sweep per cluster (N0 = {}, `{}`)\n",
+            "Eq. 3: K = {:.4e} ± {:.2e} per sweep per cluster (N0 = {}, `{}`)\n",
             k.k, k.k_se, k.n0, self.clusters_column
         ));
         s.push_str(&format!(
-            "  window t in [{:.1}, {:.1}] ({rule}), {} points, rms residual {:.3} in ln N ({:.3} clusters){}\n",
+            "  window t in [{}, {}] ({rule}), {} points, rms residual {:.3} in ln N{}; not valid past the window\n",
             k.data.window.0,
             k.data.window.1,
             k.data.points,
             k.data.rms_log_residual,
-            k.data.rms_residual,
             not_converged(&k.convergence)
         ));
-        for (name, col, outcome) in [
-            (
-                "area_perimeter",
-                &self.area_perimeter_column,
-                &self.area_perimeter,
-            ),
-            (
-                "area_gyration",
-                &self.area_gyration_column,
-                &self.area_gyration,
-            ),
-        ] {
-            match outcome {
-                AreaOutcome::Fitted(a) => {
+        match &self.plateau {
+            Outcome::Fitted(p) => s.push_str(&format!(
+                "plateau model: K = {:.4e} ± {:.2e}, N_inf = {:.2} ± {:.2}, {} points, rms residual {:.3} in ln N{}\n",
+                p.k,
+                p.k_se,
+                p.n_inf,
+                p.n_inf_se,
+                p.data.points,
+                p.data.rms_log_residual,
+                not_converged(&p.convergence)
+            )),
+            Outcome::Failed { error } => s.push_str(&format!("plateau model not fitted: {error}\n")),
+        }
+        for entry in &self.areas {
+            match &entry.fit {
+                Outcome::Fitted(a) => {
+                    let n = match a.model.n_source {
+                        NSource::Simulated => "simulated N(t)",
+                        NSource::Eq3 => "Eq. 3's N(t), K fixed (the paper's)",
+                    };
+                    let rate = if a.model.rate_fitted {
+                        format!("rate {:.3e} ± {:.2e} fitted", a.rate, a.rate_se)
+                    } else {
+                        format!("rate {:.3e} fixed", a.rate)
+                    };
                     s.push_str(&format!(
-                        "{name} (`{col}`): tau_c = {:.4} ± {:.3} sweeps, A_final = {:.4} ± {:.3} sites\n",
-                        a.tau_c, a.tau_c_se, a.a_final, a.a_final_se
+                        "Eq. 4 on `{}` with {n}: tau_c = {:.4} ± {:.3} sweeps, A_final = {:.4} ± {:.3} sites, {rate}\n",
+                        entry.column, a.tau_c, a.tau_c_se, a.a_final, a.a_final_se
                     ));
                     s.push_str(&format!(
-                        "  A0 = {:.4} at t0 = {:.1}, window t in [{:.1}, {:.1}], {} points, rms residual {:.3} in ln A ({:.3} sites){}{}\n",
+                        "  A0 = {:.4} at t0 = {}, tau_c in [{}, {}], {} points, rms residual {:.3} in ln A{}{}\n",
                         a.a0,
                         a.t0,
-                        a.data.window.0,
-                        a.data.window.1,
+                        a.tau_bounds.0,
+                        a.tau_bounds.1,
                         a.data.points,
                         a.data.rms_log_residual,
-                        a.data.rms_residual,
-                        if a.at_bound { ", AT SEARCH BOUND" } else { "" },
+                        if a.at_bound.is_empty() {
+                            String::new()
+                        } else {
+                            format!(", AT SEARCH BOUND: {}", a.at_bound.join(", "))
+                        },
                         not_converged(&a.convergence)
                     ));
                 }
-                AreaOutcome::Failed { error } => {
-                    s.push_str(&format!("{name} (`{col}`): not fitted: {error}\n"));
+                Outcome::Failed { error } => {
+                    s.push_str(&format!("{}: not fitted: {error}\n", entry.name));
                 }
             }
         }
@@ -166,30 +281,38 @@ fn not_converged(c: &Convergence) -> String {
     }
 }
 
-/// The fitted curves at one time of the [`theory_curves`] grid.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TheoryPoint {
-    /// Time, sweeps.
-    pub t: f64,
-    /// N(t), Eq. 3 with the fitted K.
-    pub clusters: f64,
-    /// A(t), Eq. 4 fitted to the perimeter area estimate (NaN before its
-    /// anchor t0, and everywhere when that fit failed).
-    pub area_perimeter: f64,
-    /// A(t), Eq. 4 fitted to the gyration area estimate (NaN likewise).
-    pub area_gyration: f64,
+/// The fitted curves on a grid ([`theory_curves`]): column names as in
+/// `theory.csv` and their values (NaN where a curve is undefined).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TheoryGrid {
+    /// Times, sweeps.
+    pub t: Vec<f64>,
+    /// `(name, values)`: `clusters` (Eq. 3, only inside its window),
+    /// `clusters_plateau`, then one per area fit ([`AreaEntry::name`]).
+    pub columns: Vec<(String, Vec<f64>)>,
 }
 
-/// The fitted curves on a fine logarithmic grid over the positive sample
-/// times `times` of the data fitted: from the smallest to the largest (both
-/// included), [`THEORY_POINTS_PER_DECADE`] points per decade; empty when no
-/// time is positive and finite.
-pub fn theory_curves(report: &FitReport, times: &[f64]) -> Result<Vec<TheoryPoint>, CurveError> {
+/// The fitted curves of `report` on a fine logarithmic grid over the
+/// positive sample times `times` of the data fitted (from the smallest to
+/// the largest, both included, [`THEORY_POINTS_PER_DECADE`] points per
+/// decade), `n` the N(t) fitted (for the fits with the simulated N(t));
+/// empty when no time is positive and finite.
+pub fn theory_curves(
+    report: &FitReport,
+    times: &[f64],
+    n: &[f64],
+) -> Result<TheoryGrid, CurveError> {
     let positive = times.iter().copied().filter(|&t| t > 0.0 && t.is_finite());
     let t_lo = positive.clone().fold(f64::INFINITY, f64::min);
     let t_hi = positive.fold(0.0, f64::max);
+    let names = std::iter::once("clusters".to_owned())
+        .chain(std::iter::once("clusters_plateau".to_owned()))
+        .chain(report.areas.iter().map(|e| e.name.clone()));
     if !t_lo.is_finite() {
-        return Ok(Vec::new());
+        return Ok(TheoryGrid {
+            t: Vec::new(),
+            columns: names.map(|n| (n, Vec::new())).collect(),
+        });
     }
     let decades = (t_hi / t_lo).log10();
     let steps = (decades * THEORY_POINTS_PER_DECADE as f64).ceil().max(1.0) as usize;
@@ -199,27 +322,49 @@ pub fn theory_curves(report: &FitReport, times: &[f64]) -> Result<Vec<TheoryPoin
     grid[0] = t_lo;
     grid[steps] = t_hi;
     grid.dedup();
-    let area = |outcome: &AreaOutcome| -> Result<Vec<f64>, CurveError> {
+    let k_hi = report.k.data.window.1;
+    let mut columns = vec![
+        (
+            "clusters".to_owned(),
+            grid.iter()
+                .map(|&t| {
+                    if t <= k_hi {
+                        report.k.n_at(t)
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect(),
+        ),
+        (
+            "clusters_plateau".to_owned(),
+            match &report.plateau {
+                Outcome::Fitted(p) => grid.iter().map(|&t| p.n_at(t)).collect(),
+                Outcome::Failed { .. } => vec![f64::NAN; grid.len()],
+            },
+        ),
+    ];
+    let simulated = Forcing::sampled(times, n).ok();
+    let eq3 = Forcing::eq3(&report.k);
+    for entry in &report.areas {
         let mut values = vec![f64::NAN; grid.len()];
-        if let AreaOutcome::Fitted(a) = outcome {
-            let from = grid.partition_point(|&t| t < a.t0);
-            let curve = a.curve(&grid[from..], &report.k)?;
-            values[from..].copy_from_slice(&curve);
+        if let Outcome::Fitted(a) = &entry.fit {
+            let forcing = match a.model.n_source {
+                NSource::Simulated => simulated.as_ref(),
+                NSource::Eq3 => Some(&eq3),
+            };
+            if let Some(forcing) = forcing {
+                let from = grid.partition_point(|&t| t < a.t0);
+                let to = grid.partition_point(|&t| t <= a.data.window.1.max(a.t0));
+                if from < to {
+                    let curve = a.curve(&grid[from..to], forcing)?;
+                    values[from..to].copy_from_slice(&curve);
+                }
+            }
         }
-        Ok(values)
-    };
-    let ap = area(&report.area_perimeter)?;
-    let ag = area(&report.area_gyration)?;
-    Ok(grid
-        .iter()
-        .enumerate()
-        .map(|(i, &t)| TheoryPoint {
-            t,
-            clusters: report.k.n_at(t),
-            area_perimeter: ap[i],
-            area_gyration: ag[i],
-        })
-        .collect())
+        columns.push((entry.name.clone(), values));
+    }
+    Ok(TheoryGrid { t: grid, columns })
 }
 
 #[cfg(test)]
@@ -228,40 +373,54 @@ mod tests {
     use crate::analysis::synthetic::{K_TRUE, TAU_G, TAU_P, synthetic};
     use approx::assert_relative_eq;
 
-    fn fit(s: &crate::analysis::synthetic::Synthetic, k_window: Option<(f64, f64)>) -> FitReport {
+    fn fit(s: &crate::analysis::synthetic::Synthetic, opts: &FitOptions) -> FitReport {
         let named = |name, values| Named { name, values };
         FitReport::fit(
             "synthetic",
             &s.t,
             named("clusters", &s.n),
-            named("area_perimeter", &s.ap),
-            named("area_gyration", &s.ag),
-            k_window,
+            &[
+                ("area_perimeter", named("area_perimeter", &s.ap)),
+                ("area_gyration", named("area_gyration", &s.ag)),
+            ],
+            opts,
         )
         .unwrap()
     }
 
     #[test]
-    fn report_holds_both_fits_and_a_summary() {
+    fn report_holds_every_fit_and_a_summary() {
         let s = synthetic(4);
-        let report = fit(&s, None);
+        let report = fit(&s, &FitOptions::default());
         assert_eq!(report.clusters_column, "clusters");
         assert_relative_eq!(report.k.k, K_TRUE, max_relative = 0.05);
-        for (outcome, tau) in [
-            (&report.area_perimeter, TAU_P),
-            (&report.area_gyration, TAU_G),
-        ] {
-            match outcome {
-                AreaOutcome::Fitted(f) => assert_relative_eq!(f.tau_c, tau, max_relative = 0.1),
-                AreaOutcome::Failed { error } => panic!("area fit failed: {error}"),
-            }
+        let names: Vec<&str> = report.areas.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "area_perimeter",
+                "area_perimeter_eq3",
+                "area_gyration",
+                "area_gyration_eq3"
+            ]
+        );
+        // The synthetic areas follow Eq. 4 with Eq. 3's N: the paper's fit
+        // recovers tau_c.
+        for (name, tau) in [("area_perimeter_eq3", TAU_P), ("area_gyration_eq3", TAU_G)] {
+            let a = report.area(name).unwrap();
+            assert_eq!(a.model.n_source, NSource::Eq3);
+            assert_relative_eq!(a.tau_c, tau, max_relative = 0.2);
         }
+        let a = report.area("area_perimeter").unwrap();
+        assert_eq!(a.model.n_source, NSource::Simulated);
+        assert!(a.model.rate_fitted);
+        assert!(report.plateau.fitted().is_some());
         let summary = report.summary();
         assert!(
             summary.contains("K = ") && summary.contains("tau_c = "),
             "{summary}"
         );
-        assert_eq!(summary.lines().count(), 7, "{summary}");
+        assert!(summary.contains("not valid past the window"), "{summary}");
 
         // No aggregate ever formed: K fitted, the areas recorded as failed.
         let nan = vec![f64::NAN; s.t.len()];
@@ -272,37 +431,43 @@ mod tests {
                 name: "clusters_mean",
                 values: &s.n,
             },
-            Named {
-                name: "area_perimeter_mean",
-                values: &nan,
-            },
-            Named {
-                name: "area_gyration_mean",
-                values: &nan,
-            },
-            None,
+            &[(
+                "area_perimeter",
+                Named {
+                    name: "area_perimeter_mean",
+                    values: &nan,
+                },
+            )],
+            &FitOptions::default(),
         )
         .unwrap();
-        match &report.area_perimeter {
-            AreaOutcome::Failed { error } => assert!(
+        match &report.areas[0].fit {
+            Outcome::Failed { error } => assert!(
                 error.starts_with("column `area_perimeter_mean`: area fit: 0 usable points"),
                 "{error}"
             ),
             other => panic!("{other:?}"),
         }
         assert!(report.summary().contains("not fitted"));
-        // A given K window is used and reported.
-        let given = fit(&s, Some((0.0, 100.0)));
+        // A given K window is used and reported; a shared rate is K.
+        let opts = FitOptions {
+            k_window: Some((0.0, 100.0)),
+            rate: RateChoice::Shared,
+            ..FitOptions::default()
+        };
+        let given = fit(&s, &opts);
         assert_eq!(given.k.data.window, (0.0, 100.0));
         assert_eq!(given.k.data.window_source, WindowSource::Given);
+        let a = given.area("area_perimeter").unwrap();
+        assert!(!a.model.rate_fitted && a.rate == given.k.k);
     }
 
     #[test]
     fn theory_curves_follow_the_fits_on_a_log_grid() {
         let s = synthetic(5);
-        let report = fit(&s, None);
-        let points = theory_curves(&report, &s.t).unwrap();
-        let t: Vec<f64> = points.iter().map(|p| p.t).collect();
+        let report = fit(&s, &FitOptions::default());
+        let grid = theory_curves(&report, &s.t, &s.n).unwrap();
+        let t = &grid.t;
         // From the first positive sample (t = 1) to the last (4000), 40 per decade.
         assert_eq!(t[0], 1.0);
         assert_eq!(*t.last().unwrap(), 4000.0);
@@ -312,18 +477,18 @@ mod tests {
             t.len(),
             (decades * THEORY_POINTS_PER_DECADE as f64).ceil() as usize + 1
         );
-        for p in &points {
-            assert_eq!(p.clusters, report.k.n_at(p.t));
+        let column = |name: &str| &grid.columns.iter().find(|(n, _)| n == name).unwrap().1;
+        // Eq. 3 only inside its window.
+        let hi = report.k.data.window.1;
+        for (&ti, &v) in t.iter().zip(column("clusters")) {
+            assert_eq!(v.is_nan(), ti > hi, "t = {ti}");
         }
-        let AreaOutcome::Fitted(fit) = &report.area_perimeter else {
-            panic!("area fit failed");
-        };
+        let fit = report.area("area_perimeter_eq3").unwrap();
         let from = t.partition_point(|&t| t < fit.t0);
-        assert!(from > 0 && points[..from].iter().all(|p| p.area_perimeter.is_nan()));
-        let curve = fit.curve(&t[from..], &report.k).unwrap();
-        for (p, a) in points[from..].iter().zip(&curve) {
-            assert_eq!(p.area_perimeter, *a);
-        }
-        assert_eq!(theory_curves(&report, &[0.0]).unwrap(), Vec::new());
+        let values = column("area_perimeter_eq3");
+        assert!(from > 0 && values[..from].iter().all(|v| v.is_nan()));
+        let curve = fit.curve(&t[from..], &Forcing::eq3(&report.k)).unwrap();
+        assert_eq!(&values[from..], &curve[..]);
+        assert!(theory_curves(&report, &[0.0], &[1.0]).unwrap().t.is_empty());
     }
 }

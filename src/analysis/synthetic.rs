@@ -1,15 +1,14 @@
 //! Synthetic series for the tests of the fits (here and in
-//! [`crate::io::fits`]): Eq. 3 and Eq. 4 curves with known parameters and 3 %
-//! multiplicative noise, on `log:20`-like sample times.
+//! [`crate::io::fits`]): Eq. 3 and Eq. 4 (with Eq. 3's N(t), as the paper
+//! does) curves with known parameters and 3 % multiplicative noise, on
+//! `log:20`-like sample times.
 
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use super::area_fit::area_theory;
-use super::k_fit::{KFit, n_theory};
-use super::lsq::{Convergence, FitData};
-use super::series::WindowSource;
+use super::area_fit::{Forcing, area_curve};
+use super::k_fit::n_theory;
 
 pub(crate) const K_TRUE: f64 = 1e-5;
 pub(crate) const N0_TRUE: f64 = 1500.0;
@@ -45,28 +44,6 @@ pub(crate) fn noisy_n(t: &[f64], k: f64, n0: f64, rng: &mut Xoshiro256PlusPlus) 
     n
 }
 
-/// A K "fit" with exactly this K and N0.
-pub(crate) fn exact_kfit(k: f64, n0: f64) -> KFit {
-    KFit {
-        k,
-        k_se: 0.0,
-        n0,
-        data: FitData {
-            window: (0.0, 0.0),
-            window_source: WindowSource::Given,
-            points: 0,
-            skipped: 0,
-            rms_log_residual: 0.0,
-            rms_residual: 0.0,
-        },
-        convergence: Convergence {
-            converged: true,
-            termination: String::new(),
-            evaluations: 0,
-        },
-    }
-}
-
 /// Synthetic run: N with 3 % multiplicative noise (N0 exact), areas from
 /// Eq. 4 (NaN before t = 20) with 3 % noise: `ap` with
 /// ([`TAU_P`], [`AF_P`], A0 = 12), `ag` with ([`TAU_G`], [`AF_G`], A0 = 8).
@@ -89,9 +66,12 @@ pub(crate) fn synthetic(seed: u64) -> Synthetic {
     let t = log_times();
     let n = noisy_n(&t, K_TRUE, N0_TRUE, &mut rng);
     let first = first_area(&t);
-    let kf = exact_kfit(K_TRUE, N0_TRUE);
+    let forcing = Forcing::Eq3 {
+        k: K_TRUE,
+        n0: N0_TRUE,
+    };
     let mut area = |tau: f64, af: f64, a0: f64| {
-        let curve = area_theory(&t[first..], &kf, tau, af, a0).unwrap();
+        let curve = area_curve(&t[first..], &forcing, K_TRUE, tau, af, a0).unwrap();
         let mut v = vec![f64::NAN; first];
         v.extend(noisy(&curve, 0.03, &mut rng));
         v

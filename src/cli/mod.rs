@@ -4,6 +4,7 @@
 mod compare;
 mod ensemble;
 mod fit;
+mod paper;
 mod plot;
 mod progress;
 mod records;
@@ -40,6 +41,9 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Picture the lattice saved in checkpoints (PNG).
     Snapshot(snapshot::SnapshotArgs),
+    /// Reproduce the paper: every figure, the fits and a report that checks
+    /// each claim.
+    Paper(paper::PaperArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -57,5 +61,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Fit(args) => fit::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Snapshot(args) => snapshot::run(args),
+        Command::Paper(args) => paper::run(args),
     }
 }

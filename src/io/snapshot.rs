@@ -1,4 +1,7 @@
-//! Pictures of the lattice: each site a `scale` x `scale` block of a PNG.
+//! Pictures of the lattice: each site a `scale` x `scale` block of a PNG
+//! ([`write_snapshot_png_titled`]), or drawn into a figure's panel with
+//! plotters, as PNG and SVG alike ([`draw_lattice`], with a zoom window
+//! framing one cluster, [`cluster_window`]).
 //!
 //! Conventions:
 //! - Site (x, y) covers pixel columns `x*scale..(x+1)*scale` and rows
@@ -23,12 +26,15 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use thiserror::Error;
 
 use super::png::{PictureError, write_rgb_png};
 use super::style::{FONT, ensure_font};
+use crate::model::rates::mobile;
+use crate::model::state::State;
 
 /// Pixels per lattice site by default: a 200 x 200 lattice gives 800 x 800.
 pub const DEFAULT_SCALE: u32 = 4;
@@ -50,6 +56,26 @@ pub struct SnapshotCell {
     pub cluster: u32,
     /// Whether the cluster still moves (drawn light, without outline).
     pub mobile: bool,
+}
+
+/// The occupied sites of `state`, each with its cluster and whether that
+/// cluster may still translate (n < n_c). O(n0).
+pub fn snapshot_cells(state: &State) -> Vec<SnapshotCell> {
+    let c = &state.clusters;
+    c.cell_sites()
+        .iter()
+        .enumerate()
+        .map(|(cell, &s)| {
+            let (x, y) = state.lattice.xy(s);
+            let id = c.cluster_of(cell as u32);
+            SnapshotCell {
+                x: x as u32,
+                y: y as u32,
+                cluster: id,
+                mobile: mobile(state.params.n_c, c.size(id)),
+            }
+        })
+        .collect()
 }
 
 /// Why a snapshot could not be made.
@@ -241,11 +267,19 @@ fn render_snapshot(
     })
 }
 
+/// Font size, in pixels, of the title of [`write_snapshot_png_titled`].
+const TITLE_FONT: u32 = 22;
+
+/// Left margin, in pixels, of the title (and its right margin when the
+/// image is widened for it).
+const TITLE_MARGIN: u32 = 8;
+
 /// Writes the lattice of side `l` with the given occupied sites as a PNG,
 /// `scale` pixels per site (colours in the module docs), under a white strip
 /// of [`TITLE_HEIGHT`] pixels holding `title` (e.g. `"t = 1000 sweeps"`),
 /// drawn with plotters: `(l * scale)` x `(l * scale + TITLE_HEIGHT)` pixels.
-/// A title wider than the image is cut off.
+/// A title wider than the lattice widens the image (white on the right of
+/// the lattice), so that it is never cut off.
 pub fn write_snapshot_png_titled(
     path: &Path,
     l: usize,
@@ -254,18 +288,235 @@ pub fn write_snapshot_png_titled(
     title: &str,
 ) -> Result<(), SnapshotError> {
     let image = render_snapshot(l, cells, scale)?;
-    let (w, h) = (image.width, image.height + TITLE_HEIGHT);
-    let mut rgb = vec![255u8; w as usize * TITLE_HEIGHT as usize * 3];
     ensure_font();
+    let font = (FONT, TITLE_FONT).into_font();
+    let text_width = if title.is_empty() {
+        0
+    } else {
+        font.box_size(title)
+            .map_err(|e| PictureError::draw(path, e))?
+            .0
+            + 2 * TITLE_MARGIN
+    };
+    let w = image.width.max(text_width);
+    let h = image.height + TITLE_HEIGHT;
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, TITLE_HEIGHT)).into_drawing_area();
-        let style = TextStyle::from((FONT, 22)).pos(Pos::new(HPos::Left, VPos::Center));
-        root.draw(&Text::new(title, (8, TITLE_HEIGHT as i32 / 2), style))
-            .and_then(|_| root.present())
-            .map_err(|e| PictureError::draw(path, e))?;
+        let style = TextStyle::from(font).pos(Pos::new(HPos::Left, VPos::Center));
+        root.draw(&Text::new(
+            title,
+            (TITLE_MARGIN as i32, TITLE_HEIGHT as i32 / 2),
+            style,
+        ))
+        .and_then(|_| root.present())
+        .map_err(|e| PictureError::draw(path, e))?;
     }
-    rgb.extend_from_slice(&image.rgb);
+    let row = image.width as usize * 3;
+    for y in 0..image.height as usize {
+        let at = ((TITLE_HEIGHT as usize + y) * w as usize) * 3;
+        rgb[at..at + row].copy_from_slice(&image.rgb[y * row..(y + 1) * row]);
+    }
     Ok(write_rgb_png(path, w, h, &rgb)?)
+}
+
+/// A square window of the lattice: the sites `x0..x0 + side` by
+/// `y0..y0 + side`, taken modulo L (so it may wrap around a periodic
+/// lattice).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// First column.
+    pub x0: u32,
+    /// First row.
+    pub y0: u32,
+    /// Width and height, in sites.
+    pub side: u32,
+}
+
+/// A lattice drawn into a figure's panel ([`draw_lattice`]): the occupied
+/// sites of an `l` x `l` lattice, the part shown and an optional framed
+/// window (the part an inset zooms into).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatticeView {
+    /// Lattice side.
+    pub l: usize,
+    /// The occupied sites.
+    pub cells: Vec<SnapshotCell>,
+    /// The part shown; `None`: the whole lattice.
+    pub window: Option<Window>,
+    /// A window outlined in black (e.g. the one an inset zooms into).
+    pub frame: Option<Window>,
+}
+
+/// The smallest arc of the circle `0..l` that holds every value of
+/// `values` (non-empty, each `< l`): `(start, length)`.
+fn covering_arc(values: &mut [u32], l: u32) -> (u32, u32) {
+    values.sort_unstable();
+    let mut best = (values[0], values[values.len() - 1] - values[0] + 1);
+    for w in values.windows(2) {
+        // The arc starting after the gap w[0] -> w[1], wrapping round.
+        let length = l - (w[1] - w[0]) + 1;
+        if length < best.1 {
+            best = (w[1], length);
+        }
+    }
+    best
+}
+
+/// The square window that frames the cells of `cluster` with `margin`
+/// empty sites around them (on a periodic lattice the cluster may wrap
+/// around the edge); `None` when it has no cell.
+pub fn cluster_window(
+    l: usize,
+    cells: &[SnapshotCell],
+    cluster: u32,
+    margin: u32,
+) -> Option<Window> {
+    let l = l as u32;
+    let mut xs: Vec<u32> = cells
+        .iter()
+        .filter(|c| c.cluster == cluster)
+        .map(|c| c.x)
+        .collect();
+    let mut ys: Vec<u32> = cells
+        .iter()
+        .filter(|c| c.cluster == cluster)
+        .map(|c| c.y)
+        .collect();
+    if xs.is_empty() {
+        return None;
+    }
+    let (x0, w) = covering_arc(&mut xs, l);
+    let (y0, h) = covering_arc(&mut ys, l);
+    let side = (w.max(h) + 2 * margin).min(l);
+    // Centre the cluster's arc in the window.
+    let start = |s: u32, len: u32| {
+        let pad = (side - len.min(side)) / 2;
+        (s + l - pad % l) % l
+    };
+    Some(Window {
+        x0: start(x0, w),
+        y0: start(y0, h),
+        side,
+    })
+}
+
+/// Draws `view` into `area`: the shown part of the lattice as large as the
+/// area allows (square sites, centred), white sites empty, clusters in the
+/// colours of the module docs (outlines from 4 pixels per site), a grey
+/// border, and the framed window in black (in up to four pieces when it
+/// wraps around the lattice's edge). Returns the pixels drawn on (cell
+/// centres and the frame), relative to `area`, so that insets can avoid
+/// them.
+pub fn draw_lattice<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    view: &LatticeView,
+) -> Result<Vec<(i32, i32)>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let l = view.l as u32;
+    let window = view.window.unwrap_or(Window {
+        x0: 0,
+        y0: 0,
+        side: l,
+    });
+    let (w, h) = area.dim_in_pixel();
+    let px = f64::from(w.min(h)) / f64::from(window.side.max(1));
+    let left = (f64::from(w) - px * f64::from(window.side)) / 2.0;
+    let top = (f64::from(h) - px * f64::from(window.side)) / 2.0;
+    // Site (dx, dy) of the window (may be fractional or outside) -> pixel.
+    let at = |dx: f64, dy: f64| {
+        (
+            (left + px * dx).round() as i32,
+            (top + px * dy).round() as i32,
+        )
+    };
+    let rect = |dx: u32, dy: u32, size: u32| {
+        [
+            at(f64::from(dx), f64::from(dy)),
+            at(f64::from(dx + size), f64::from(dy + size)),
+        ]
+    };
+    let local = |x: u32, y: u32| {
+        let dx = (x + l - window.x0) % l;
+        let dy = (y + l - window.y0) % l;
+        (dx < window.side && dy < window.side).then_some((dx, dy))
+    };
+    area.draw(&Rectangle::new(rect(0, 0, window.side), WHITE.filled()))?;
+    let outlined = px >= 4.0;
+    let grid: std::collections::HashMap<(u32, u32), u32> = if outlined {
+        view.cells.iter().map(|c| ((c.x, c.y), c.cluster)).collect()
+    } else {
+        std::collections::HashMap::new()
+    };
+    let rgb = |c: [u8; 3]| RGBColor(c[0], c[1], c[2]);
+    let mut drawn = Vec::new();
+    for cell in &view.cells {
+        let Some((dx, dy)) = local(cell.x, cell.y) else {
+            continue;
+        };
+        drawn.push(at(f64::from(dx) + 0.5, f64::from(dy) + 0.5));
+        let fill = rgb(cluster_colour(cell.cluster, cell.mobile));
+        area.draw(&Rectangle::new(rect(dx, dy, 1), fill.filled()))?;
+        if outlined && !cell.mobile {
+            let line = rgb(outline_colour(cell.cluster));
+            let other = |x: i64, y: i64| {
+                let x = x.rem_euclid(i64::from(l)) as u32;
+                let y = y.rem_euclid(i64::from(l)) as u32;
+                grid.get(&(x, y)) != Some(&cell.cluster)
+            };
+            let [(x0, y0), (x1, y1)] = rect(dx, dy, 1);
+            let (cx, cy) = (i64::from(cell.x), i64::from(cell.y));
+            let sides = [
+                (other(cx - 1, cy), [(x0, y0), (x0, y1)]),
+                (other(cx + 1, cy), [(x1, y0), (x1, y1)]),
+                (other(cx, cy - 1), [(x0, y0), (x1, y0)]),
+                (other(cx, cy + 1), [(x0, y1), (x1, y1)]),
+            ];
+            for (edge, points) in sides {
+                if edge {
+                    area.draw(&PathElement::new(points.to_vec(), line.stroke_width(1)))?;
+                }
+            }
+        }
+    }
+    area.draw(&Rectangle::new(
+        rect(0, 0, window.side),
+        BLACK.mix(0.35).stroke_width(1),
+    ))?;
+    if let Some(frame) = view.frame {
+        // The frame's copies shifted by -L, clipped to the window.
+        let side = f64::from(window.side);
+        let start = |f0: u32, w0: u32| f64::from((f0 + l - w0) % l);
+        for ox in [
+            start(frame.x0, window.x0),
+            start(frame.x0, window.x0) - f64::from(l),
+        ] {
+            for oy in [
+                start(frame.y0, window.y0),
+                start(frame.y0, window.y0) - f64::from(l),
+            ] {
+                let (x0, y0) = (ox.max(0.0), oy.max(0.0));
+                let (x1, y1) = (
+                    (ox + f64::from(frame.side)).min(side),
+                    (oy + f64::from(frame.side)).min(side),
+                );
+                if x1 > x0 && y1 > y0 {
+                    let corners = [at(x0, y0), at(x1, y1)];
+                    area.draw(&Rectangle::new(corners, BLACK.stroke_width(2)))?;
+                    let steps = 8;
+                    for k in 0..=steps {
+                        let f = f64::from(k) / f64::from(steps);
+                        drawn.extend([
+                            at(x0 + f * (x1 - x0), y0),
+                            at(x0 + f * (x1 - x0), y1),
+                            at(x0, y0 + f * (y1 - y0)),
+                            at(x1, y0 + f * (y1 - y0)),
+                        ]);
+                    }
+                }
+            }
+        }
+    }
+    Ok(drawn)
 }
 
 #[cfg(test)]
@@ -375,6 +626,47 @@ mod tests {
         let missing = std::env::temp_dir().join("cellagg-no-such-dir/x/snap.png");
         let err = write_snapshot_png_titled(&missing, 4, &[], 1, "t").unwrap_err();
         assert!(err.to_string().contains("snap.png"), "{err}");
+    }
+
+    #[test]
+    fn a_title_wider_than_the_lattice_widens_the_image() {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("small.png");
+        // L = 30 at 4 pixels a site: 120 pixels, less than the title.
+        write_snapshot_png_titled(&path, 30, &cells(), 4, "t = 100 sweeps").unwrap();
+        let (w, h, rgb) = decode_rgb_png(&path);
+        assert!(w > 120, "width {w}");
+        assert_eq!(h, 120 + TITLE_HEIGHT);
+        // The title ends before the right margin: its last dark pixel lies
+        // at least a margin away from the edge.
+        let dark_right = (0..TITLE_HEIGHT)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| pixel(&rgb, w, x, y).iter().all(|&u| u < 100))
+            .map(|(x, _)| x)
+            .max()
+            .unwrap();
+        assert!(dark_right + TITLE_MARGIN / 2 < w, "{dark_right} of {w}");
+        // The lattice keeps its pixels; the widened part is white.
+        assert_eq!(
+            pixel(&rgb, w, 3 * 4 + 1, TITLE_HEIGHT + 3 * 4 + 2),
+            cluster_colour(7, false)
+        );
+        assert_eq!(pixel(&rgb, w, w - 1, h - 1), [255, 255, 255]);
+    }
+
+    #[test]
+    fn cluster_windows_frame_clusters_across_the_edge() {
+        assert_eq!(covering_arc(&mut [3, 4, 5], 10), (3, 3));
+        assert_eq!(covering_arc(&mut [0, 9, 1], 10), (9, 3));
+        let cells = [
+            cell(9, 5, 1, false),
+            cell(0, 5, 1, false),
+            cell(4, 4, 2, false),
+        ];
+        let w = cluster_window(10, &cells, 1, 1).unwrap();
+        assert_eq!(w.side, 4);
+        assert_eq!((w.x0, w.y0), (8, 4));
+        assert_eq!(cluster_window(10, &cells, 3, 1), None);
     }
 
     #[test]

@@ -1,6 +1,13 @@
 //! The look shared by every figure (`plot`, the validation report,
-//! snapshots): the embedded font, the palette of overlaid series and the
-//! text of tick labels.
+//! snapshots, the paper reproduction): the embedded font, the palette of
+//! overlaid series and the text of tick labels.
+//!
+//! Tick labels come in one format per axis: powers of ten as `10³` on a
+//! logarithmic axis ([`decade_label`]), and on a linear axis plain decimals
+//! with as many decimals as the tick step needs, or, when the largest label
+//! would reach 10^5, one common power of ten (`2×10⁵`) for every label
+//! ([`linear_labels`]). [`format_tick`] is the older one-value formatter of
+//! the validation report's figures.
 
 use plotters::style::{FontStyle, RGBColor};
 use std::sync::Once;
@@ -54,9 +61,93 @@ pub fn format_tick(v: f64) -> String {
     }
 }
 
+/// `n` in superscript digits (`-12` -> `⁻¹²`).
+fn superscript(n: i32) -> String {
+    const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let mut s = String::new();
+    if n < 0 {
+        s.push('⁻');
+    }
+    for c in n.unsigned_abs().to_string().chars() {
+        s.push(DIGITS[c.to_digit(10).expect("a decimal digit") as usize]);
+    }
+    s
+}
+
+/// The label of the power of ten `10^k`: `10ᵏ` in superscript digits.
+pub fn decade_label(k: i32) -> String {
+    format!("10{}", superscript(k))
+}
+
+/// Labels of the ticks `ticks` of a linear axis spaced by `step` (> 0), all
+/// in one format (module docs): `0.5, 1, 1.5` become `0.5, 1.0, 1.5`, and
+/// `0, 200000, 400000` become `0, 2×10⁵, 4×10⁵`.
+pub fn linear_labels(ticks: &[f64], step: f64) -> Vec<String> {
+    let largest = ticks.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (scale, exponent) = if largest >= 1e5 {
+        let e = largest.log10().floor() as i32;
+        (10f64.powi(e), Some(e))
+    } else {
+        (1.0, None)
+    };
+    let decimals = (-(step / scale).log10().floor()).max(0.0) as usize;
+    // A step such as 2.5 needs one more decimal than its magnitude says.
+    let decimals = (decimals..decimals + 3)
+        .find(|&d| {
+            let m = step / scale * 10f64.powi(d as i32);
+            (m - m.round()).abs() < 1e-6 * m.max(1.0)
+        })
+        .unwrap_or(decimals);
+    ticks
+        .iter()
+        .map(|&v| {
+            let m = v / scale;
+            let text = format!("{m:.decimals$}");
+            let text = if text
+                .trim_start_matches('-')
+                .chars()
+                .all(|c| c == '0' || c == '.')
+            {
+                "0".to_owned()
+            } else {
+                text
+            };
+            match exponent {
+                Some(e) if text != "0" => format!("{text}×10{}", superscript(e)),
+                _ => text,
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn axis_labels_share_one_format() {
+        assert_eq!(decade_label(3), "10³");
+        assert_eq!(decade_label(0), "10⁰");
+        assert_eq!(decade_label(-12), "10⁻¹²");
+        assert_eq!(
+            linear_labels(&[0.0, 0.5, 1.0, 1.5], 0.5),
+            ["0", "0.5", "1.0", "1.5"]
+        );
+        assert_eq!(
+            linear_labels(&[0.0, 2000.0, 4000.0], 2000.0),
+            ["0", "2000", "4000"]
+        );
+        assert_eq!(
+            linear_labels(&[0.0, 200000.0, 400000.0], 200000.0),
+            ["0", "2×10⁵", "4×10⁵"]
+        );
+        assert_eq!(
+            linear_labels(&[100000.0, 150000.0], 50000.0),
+            ["1.0×10⁵", "1.5×10⁵"]
+        );
+        assert_eq!(linear_labels(&[0.0, 2.5, 5.0], 2.5), ["0", "2.5", "5.0"]);
+        assert_eq!(linear_labels(&[-0.2, 0.0, 0.2], 0.2), ["-0.2", "0", "0.2"]);
+    }
 
     #[test]
     fn tick_labels_are_short() {

@@ -29,14 +29,15 @@ use serde::{Serialize, Serializer};
 /// Why a CSV table could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
-    /// The file could not be read, or is not CSV (e.g. ragged rows).
-    #[error("{}: {source}", path.display())]
+    /// The file could not be read, or is not CSV (e.g. ragged rows). The
+    /// message holds the csv crate's (so it is not also a `source`, which a
+    /// chain of causes would print a second time).
+    #[error("{}: {error}", path.display())]
     Csv {
         /// The file.
         path: PathBuf,
         /// The csv crate's error (I/O errors included).
-        #[source]
-        source: csv::Error,
+        error: csv::Error,
     },
     /// A column looked for is absent from the header.
     #[error("{}: missing column `{column}`", path.display())]
@@ -60,6 +61,9 @@ pub enum TableError {
     },
 }
 
+/// A run of rows with equal key values: the values, the row indices.
+pub type Group = (Vec<f64>, Vec<usize>);
+
 /// A CSV file read as named numeric columns (the NaN rule in the module
 /// docs).
 #[derive(Debug, Clone)]
@@ -72,9 +76,9 @@ pub struct Table {
 impl Table {
     /// Reads the CSV file at `path` (header row first).
     pub fn read(path: &Path) -> Result<Table, TableError> {
-        let csv_err = |source| TableError::Csv {
+        let csv_err = |error| TableError::Csv {
             path: path.to_path_buf(),
-            source,
+            error,
         };
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
@@ -124,6 +128,47 @@ impl Table {
     pub fn optional_column(&self, name: &str) -> Option<&[f64]> {
         let j = self.headers.iter().position(|h| h == name)?;
         Some(&self.columns[j])
+    }
+
+    /// The number of data rows.
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, Vec::len)
+    }
+
+    /// The file read.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The columns before the column `name` (a scan's axes come before `t`);
+    /// an error naming the file when the header lacks `name`.
+    pub fn columns_before(&self, name: &str) -> Result<&[String], TableError> {
+        let j = self.headers.iter().position(|h| h == name).ok_or_else(|| {
+            TableError::MissingColumn {
+                path: self.path.clone(),
+                column: name.to_owned(),
+            }
+        })?;
+        Ok(&self.headers[..j])
+    }
+
+    /// The runs of consecutive rows with equal values in the columns `keys`
+    /// (a scan's grid points): `(values, rows)` in file order. An error
+    /// names a missing column.
+    pub fn groups(&self, keys: &[String]) -> Result<Vec<Group>, TableError> {
+        let columns: Vec<&[f64]> = keys
+            .iter()
+            .map(|k| self.column(k))
+            .collect::<Result<_, _>>()?;
+        let mut groups: Vec<Group> = Vec::new();
+        for row in 0..self.rows() {
+            let at: Vec<f64> = columns.iter().map(|c| c[row]).collect();
+            match groups.last_mut() {
+                Some((values, rows)) if *values == at => rows.push(row),
+                _ => groups.push((at, vec![row])),
+            }
+        }
+        Ok(groups)
     }
 
     /// The column `name`; an error naming the file when the header lacks it.
@@ -208,6 +253,35 @@ mod tests {
             err.to_string().contains("t.csv: missing column `c`"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn groups_of_rows_are_a_scans_grid_points() {
+        let table = read_text("beta,n0,t,x\n0.05,500,0,1\n0.05,500,10,2\n0.005,500,0,3\n").unwrap();
+        assert_eq!(table.rows(), 3);
+        assert_eq!(table.columns_before("t").unwrap(), ["beta", "n0"]);
+        let keys = table.columns_before("t").unwrap().to_vec();
+        let groups = table.groups(&keys).unwrap();
+        assert_eq!(
+            groups,
+            vec![
+                (vec![0.05, 500.0], vec![0, 1]),
+                (vec![0.005, 500.0], vec![2])
+            ]
+        );
+        assert!(table.columns_before("y").is_err());
+    }
+
+    #[test]
+    fn a_csv_error_is_told_once() {
+        let err = read_text("t,a\n0,1\n1\n").unwrap_err();
+        assert!(std::error::Error::source(&err).is_none());
+        let text = err.to_string();
+        let cause = match &err {
+            TableError::Csv { error, .. } => error.to_string(),
+            other => panic!("{other}"),
+        };
+        assert_eq!(text.matches(&cause).count(), 1, "{text}");
     }
 
     #[test]

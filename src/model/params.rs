@@ -161,8 +161,20 @@ pub struct Params {
     pub seed: u64,
     /// Simulated time in sweeps (> 0).
     pub t_max: u64,
-    /// Smallest cluster used in fractal-dimension fits (M9, >= 2).
+    /// Smallest cluster used in fractal-dimension fits (M9, >= 2). When a
+    /// TOML file, `--set` or the builder leaves it out, it follows `n_c`
+    /// ([`default_n_min`]); [`Params::default`] has n_c = 10, so 10.
     pub n_min: usize,
+}
+
+/// The `n_min` that goes with a critical size when none is given
+/// (docs/model.md M9): `n_c` when finite (at least 2, the smallest cluster
+/// with a radius of gyration), else 10.
+pub fn default_n_min(n_c: CriticalSize) -> usize {
+    match n_c {
+        CriticalSize::Finite(nc) => usize::try_from(nc).unwrap_or(usize::MAX).max(2),
+        CriticalSize::Infinite => 10,
+    }
 }
 
 impl Default for Params {
@@ -181,7 +193,7 @@ impl Default for Params {
             order: Order::Cells,
             seed: 1,
             t_max: 4000,
-            n_min: 10,
+            n_min: default_n_min(CriticalSize::Finite(10)),
         }
     }
 }
@@ -318,8 +330,8 @@ impl Params {
             Some((name, _)) => format!("{name} with --set"),
             None => "--set".to_string(),
         };
-        serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(
-            |e: serde_path_to_error::Error<toml::de::Error>| {
+        serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+            .map_err(|e: serde_path_to_error::Error<toml::de::Error>| {
                 let key = e.path().iter().next().map(|k| k.to_string());
                 let inner = e.into_inner();
                 let message = in_words(inner.message());
@@ -334,8 +346,13 @@ impl Params {
                     source_name,
                     message,
                 }
-            },
-        )
+            })
+            .map(|mut params: Params| {
+                if !table.contains_key("n_min") {
+                    params.n_min = default_n_min(params.n_c);
+                }
+                params
+            })
     }
 
     /// These parameters, if every range holds.
@@ -356,7 +373,7 @@ impl Params {
 
     /// A builder starting from the defaults (the paper's Fig. 3 run).
     pub fn builder() -> ParamsBuilder {
-        ParamsBuilder(Params::default())
+        ParamsBuilder(Params::default(), None)
     }
 
     /// Number of lattice sites, L*L.
@@ -387,8 +404,10 @@ impl Params {
 /// assert!(Params::builder().n0(0).build().is_err());
 /// # Ok::<(), cellagg::model::params::ParamError>(())
 /// ```
+///
+/// `n_min` follows `n_c` ([`default_n_min`]) unless it is set.
 #[derive(Clone, Debug)]
-pub struct ParamsBuilder(Params);
+pub struct ParamsBuilder(Params, Option<usize>);
 
 macro_rules! setters {
     ($($(#[doc = $doc:literal])* $name:ident: $ty:ty;)*) => {
@@ -429,14 +448,21 @@ setters! {
     seed: u64;
     /// Simulated time in sweeps.
     t_max: u64;
-    /// Smallest cluster used in fractal-dimension fits.
-    n_min: usize;
 }
 
 impl ParamsBuilder {
+    /// Smallest cluster used in fractal-dimension fits (default: follows
+    /// `n_c`).
+    pub fn n_min(mut self, value: usize) -> Self {
+        self.1 = Some(value);
+        self
+    }
+
     /// The parameters, validated.
     pub fn build(self) -> Result<Params, ParamError> {
-        self.0.validated()
+        let ParamsBuilder(mut params, n_min) = self;
+        params.n_min = n_min.unwrap_or_else(|| default_n_min(params.n_c));
+        params.validated()
     }
 }
 
@@ -450,6 +476,30 @@ mod tests {
         p.validate().unwrap();
         assert_eq!((p.l, p.n0, p.t_max), (200, 2000, 4000));
         assert_eq!(p.eps, [3.0, 2.0, 1.0]);
+    }
+
+    #[test]
+    fn n_min_follows_n_c_unless_given() {
+        let p = Params::from_sources(None, &["n_c=30".into()]).unwrap();
+        assert_eq!(p.n_min, 30);
+        let p = Params::from_sources(None, &["n_c=inf".into()]).unwrap();
+        assert_eq!(p.n_min, 10);
+        let p = Params::from_sources(None, &["n_c=1".into()]).unwrap();
+        assert_eq!(p.n_min, 2);
+        let p = Params::from_sources(Some(("f.toml", "n_c = 20")), &["n_min=5".into()]).unwrap();
+        assert_eq!((p.n_c, p.n_min), (CriticalSize::Finite(20), 5));
+        assert_eq!(Params::from_sources(None, &[]).unwrap().n_min, 10);
+        let p = Params::builder()
+            .n_c(CriticalSize::Finite(20))
+            .build()
+            .unwrap();
+        assert_eq!(p.n_min, 20);
+        let p = Params::builder()
+            .n_min(4)
+            .n_c(CriticalSize::Finite(20))
+            .build()
+            .unwrap();
+        assert_eq!(p.n_min, 4);
     }
 
     #[test]

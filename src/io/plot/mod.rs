@@ -1,35 +1,33 @@
-//! Figures of the M9 observables against time, written as PNG and SVG.
+//! Figures of the M9 observables, written as PNG and SVG.
 //!
-//! [`plot_dirs`] reads output folders of `cellagg run` (`timeseries.csv`) or
-//! `cellagg ensemble` (`ensemble.csv`, preferred when a folder has both) and
-//! writes four figures, each as `<name>.png` and `<name>.svg` with the same
-//! content, 1000 x 700 pixels:
-//! - `clusters`: the number of clusters N(t);
-//! - `area`: the mean aggregate area, perimeter estimate A_P (solid line) and
-//!   gyration estimate A_g (dashed line) on one set of axes;
-//! - `compactness`: two panels, bonds C_r (left) and normalised bonds C_nr
-//!   (right);
-//! - `fractal_dimension`: D(t).
+//! [`plot`] draws what `cellagg plot` asks for:
+//! - output folders of `cellagg run` (`timeseries.csv`) or `cellagg
+//!   ensemble` (`ensemble.csv`, preferred when a folder has both), overlaid,
+//!   as the four figures of [`figures`] (`clusters`, `area`, `compactness`,
+//!   `fractal_dimension`);
+//! - a scan's folder (`scan.csv`, [`scan`]): one curve per value of the
+//!   axis `by` (the others fixed with `where`), or a heat map of an
+//!   observable at the last sample time over two axes.
 //!
 //! Conventions:
-//! - Time t is in sweeps, on a logarithmic axis. Rows with t <= 0 (every run
-//!   samples t = 0) cannot be placed on it and are *dropped*, not shifted.
-//! - Empty, `NaN` or infinite cells are missing values: the line (and band)
-//!   breaks there; an isolated value is drawn as a dot.
-//! - An `ensemble.csv` column is drawn as its mean with a translucent band of
-//!   mean ± 1 standard error; a `timeseries.csv` column as a plain line.
-//! - Several folders overlay on one figure, one colour each; the legend names
-//!   them (folder name unless labels are given) and, where a panel mixes line
-//!   styles, explains the styles in black.
+//! - Time t is in sweeps, on a logarithmic axis by default (rows with
+//!   t <= 0 cannot be placed on it and are dropped) or a linear one, where
+//!   t = 0 is shown. Value axes are linear unless [`PlotOptions::log_y`]
+//!   names them; [`PlotOptions::limits`] fixes their range.
+//! - Missing values break a line (and band); an ensemble's mean has a band
+//!   of ± 1 standard error; points resting on one replica are hollow
+//!   circles; the cuts of [`figures::Cuts`] leave points out.
+//! - Several folders overlay in one figure, one colour each; legends name
+//!   them by the parameters that differ (or `labels`), subtitles give the
+//!   parameters they share, the engine and the replicas.
 //! - Theory curves come from an optional `theory.csv` in each folder (see
-//!   [`crate::io::fits::load_theory`]) and are drawn dotted in the folder's
-//!   colour.
-//! - Text uses DejaVu Sans embedded from `assets/` and registered with
-//!   plotters once per process ([`crate::io::style`]); no system font
-//!   library is used.
+//!   [`crate::io::fits::load_theory`]): Eq. 3 dotted (only inside its fit
+//!   window), the plateau model long-dashed, Eq. 4 dotted.
 //!
-//! Parts: `runs` reads the folders, `figures` says what each figure shows,
-//! `draw` draws them.
+//! Parts: [`axis`] (scales, ticks), [`chart`] (the one figure drawer:
+//! panels, lines, heat maps, lattices, insets), [`legend`] (where legends
+//! and insets go), [`runs`] (reading folders), [`figures`] (the figures of
+//! `plot` and their building blocks), [`scan`] (scans).
 //!
 //! Cost: reading is linear in the number of rows; drawing eight files takes
 //! tens of milliseconds for a few hundred rows.
@@ -40,20 +38,23 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use crate::io::png::PictureError;
-use crate::io::style::ensure_font;
 use crate::io::table::TableError;
+use crate::observe::series::Column;
 
-mod draw;
-mod figures;
-mod runs;
+pub mod axis;
+pub mod chart;
+pub mod figures;
+pub mod legend;
+pub mod runs;
+pub mod scan;
 
-/// Width and height, in pixels, of every figure (PNG pixels, SVG user units).
-const FIGURE_SIZE: (u32, u32) = (1000, 700);
+pub use axis::{AxisSpec, Scale};
+pub use chart::{Body, Chart, Figure, Heatmap, Inset, Line, Panel, Stroke, write_figure};
 
 /// Why a figure could not be made.
 #[derive(Debug, Error)]
 pub enum PlotError {
-    /// `plot_dirs` was called without any folder.
+    /// No folder was given.
     #[error("no output folder given to plot")]
     NoDirs,
     /// The number of labels differs from the number of folders.
@@ -64,81 +65,246 @@ pub enum PlotError {
         /// Number of folders given.
         dirs: usize,
     },
+    /// A folder given does not exist.
+    #[error("{}: not a folder", dir.display())]
+    NoFolder {
+        /// The path given.
+        dir: PathBuf,
+    },
     /// A folder holds neither `ensemble.csv` nor `timeseries.csv`.
     #[error("{}: neither ensemble.csv nor timeseries.csv found", dir.display())]
     NoData {
         /// The folder.
         dir: PathBuf,
     },
+    /// A scan option was given for folders that are not one scan.
+    #[error("{option} needs one scan folder (with scan.csv)")]
+    NotAScan {
+        /// The option (`--by`, `--where`, `--heatmap`).
+        option: &'static str,
+    },
+    /// An axis that the scan does not have.
+    #[error("the scan has no axis `{axis}` (its axes: {axes})")]
+    UnknownAxis {
+        /// The axis asked for.
+        axis: String,
+        /// The scan's axes.
+        axes: String,
+    },
+    /// A value that no grid point has on its axis.
+    #[error("no grid point has {axis} = {value} (values: {values})")]
+    UnknownValue {
+        /// The axis.
+        axis: String,
+        /// The value asked for.
+        value: f64,
+        /// The axis's values.
+        values: String,
+    },
+    /// An axis left with several values where one curve family needs one.
+    #[error(
+        "axis `{axis}` has several values ({values}): choose one with --where {axis}=VALUE, or overlay them with --by {axis}"
+    )]
+    Ambiguous {
+        /// The axis.
+        axis: String,
+        /// Its values.
+        values: String,
+    },
+    /// An observable that the input does not hold.
+    #[error("no column `{column}` to draw")]
+    UnknownColumn {
+        /// The column asked for.
+        column: String,
+    },
     /// A CSV file could not be read, lacks a column or holds a bad cell.
     #[error(transparent)]
     Table(#[from] TableError),
     /// A file or folder could not be written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        /// The underlying error (in the message, not a `source`: a chain of
+        /// causes would print it twice).
+        error: std::io::Error,
     },
     /// Drawing a figure or writing its PNG failed.
     #[error(transparent)]
     Picture(#[from] PictureError),
 }
 
-/// Writes the figures of the folders `dirs` (overlaid, in that order) into
-/// `out` (created if needed) and returns the paths written: `clusters`,
-/// `area`, `compactness` and `fractal_dimension`, each `.png` then `.svg`.
-///
-/// `labels`, if given, name the folders in the legends (one per folder);
-/// otherwise each folder's last path component is used.
-pub fn plot_dirs(
+impl PlotError {
+    /// Whether the error lies in what the user asked for (a folder, a
+    /// label, an axis or value that does not exist): exit code 2.
+    pub fn is_usage(&self) -> bool {
+        !matches!(
+            self,
+            PlotError::Table(_) | PlotError::Io { .. } | PlotError::Picture(_)
+        )
+    }
+}
+
+/// A value axis of the figures, as `--ylim` and `--ylog` name it.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, strum::EnumString, strum::Display, strum::VariantNames,
+)]
+#[strum(serialize_all = "snake_case")]
+pub enum Key {
+    /// N(t).
+    Clusters,
+    /// The mean aggregate areas.
+    Area,
+    /// C_r.
+    Bonds,
+    /// C_nr.
+    BondsNormalized,
+    /// D(t).
+    FractalDimension,
+}
+
+/// How the figures are drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotOptions {
+    /// Legend names, one per folder (default: from the parameters).
+    pub labels: Option<Vec<String>>,
+    /// The time axis.
+    pub time_scale: Scale,
+    /// Value axes drawn on a log scale.
+    pub log_y: Vec<Key>,
+    /// Fixed value ranges.
+    pub limits: Vec<(Key, (f64, f64))>,
+    /// N(t) divided by N0.
+    pub per_n0: bool,
+    /// Fewest replicas behind a drawn point.
+    pub min_replicas: usize,
+    /// Fewest clusters (mean per replica) behind a D_ens point.
+    pub min_clusters: f64,
+}
+
+/// The default cut of D_ens points: 10 clusters per replica on average.
+pub const DEFAULT_MIN_CLUSTERS: f64 = 10.0;
+
+impl Default for PlotOptions {
+    fn default() -> Self {
+        PlotOptions {
+            labels: None,
+            time_scale: Scale::Log,
+            log_y: Vec::new(),
+            limits: Vec::new(),
+            per_n0: false,
+            min_replicas: 1,
+            min_clusters: DEFAULT_MIN_CLUSTERS,
+        }
+    }
+}
+
+/// What to draw of a scan.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ScanRequest {
+    /// Overlay one curve per value of this axis.
+    pub by: Option<String>,
+    /// Fixed values of other axes.
+    pub fixed: Vec<(String, f64)>,
+    /// A heat map over these two axes instead of the curves.
+    pub heatmap: Option<(String, String)>,
+    /// The observable of the heat map.
+    pub observable: Option<Column>,
+}
+
+/// Writes the figures of `dirs` into `out` (created if needed) and returns
+/// the paths written, each figure `.png` then `.svg`. One folder holding
+/// `scan.csv` is a scan, drawn as `scan` asks; otherwise the folders are
+/// overlaid and `scan` must be empty.
+pub fn plot(
     dirs: &[PathBuf],
     out: &Path,
-    labels: Option<&[String]>,
+    opts: &PlotOptions,
+    request: &ScanRequest,
 ) -> Result<Vec<PathBuf>, PlotError> {
     if dirs.is_empty() {
         return Err(PlotError::NoDirs);
     }
-    if let Some(labels) = labels
-        && labels.len() != dirs.len()
+    if let Some(dir) = dirs.iter().find(|d| !d.is_dir()) {
+        return Err(PlotError::NoFolder { dir: dir.clone() });
+    }
+    let is_scan = dirs.len() == 1 && dirs[0].join("scan.csv").is_file();
+    let figures = if is_scan {
+        let scan = scan::Scan::load(&dirs[0])?;
+        if let Some((x, y)) = &request.heatmap {
+            let column = request.observable.unwrap_or(Column::AreaPerimeter);
+            vec![scan::heatmap(&scan, (x, y), column, &request.fixed)?]
+        } else {
+            let free: Vec<&str> = request.by.as_deref().into_iter().collect();
+            let points = scan.select(&free, &request.fixed)?;
+            let datasets: Vec<runs::Dataset> = points.iter().map(|p| p.data.clone()).collect();
+            figures_of(&datasets, opts)?
+        }
+    } else {
+        if let Some(labels) = &opts.labels
+            && labels.len() != dirs.len()
+        {
+            return Err(PlotError::LabelCount {
+                labels: labels.len(),
+                dirs: dirs.len(),
+            });
+        }
+        for (given, option) in [
+            (request.by.is_some(), "--by"),
+            (!request.fixed.is_empty(), "--where"),
+            (request.heatmap.is_some(), "--heatmap"),
+        ] {
+            if given {
+                return Err(PlotError::NotAScan { option });
+            }
+        }
+        let datasets = dirs
+            .iter()
+            .map(|d| runs::Dataset::load(d))
+            .collect::<Result<Vec<_>, _>>()?;
+        figures_of(&datasets, opts)?
+    };
+    fs::create_dir_all(out).map_err(|error| PlotError::Io {
+        path: out.to_path_buf(),
+        error,
+    })?;
+    let mut written = Vec::new();
+    for figure in &figures {
+        written.extend(write_figure(figure, out)?);
+    }
+    Ok(written)
+}
+
+/// The standard figures of overlaid datasets, with the labels checked.
+fn figures_of(datasets: &[runs::Dataset], opts: &PlotOptions) -> Result<Vec<Figure>, PlotError> {
+    if let Some(labels) = &opts.labels
+        && labels.len() != datasets.len()
     {
         return Err(PlotError::LabelCount {
             labels: labels.len(),
-            dirs: dirs.len(),
+            dirs: datasets.len(),
         });
     }
-    let runs = dirs
-        .iter()
-        .enumerate()
-        .map(|(i, dir)| {
-            let label = match labels {
-                Some(labels) => labels[i].clone(),
-                None => dir
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| dir.display().to_string()),
-            };
-            runs::Run::load(dir, label)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    fs::create_dir_all(out).map_err(|source| PlotError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    ensure_font();
-    let mut written = Vec::new();
-    for figure in figures::figures() {
-        written.extend(draw::write_figure(&figure, &runs, out)?);
-    }
-    Ok(written)
+    let names = figures::labels(datasets, opts.labels.as_deref());
+    Ok(figures::standard_figures(datasets, &names, opts))
 }
 
 #[cfg(test)]
 mod tests {
     use super::runs::OBSERVABLES;
     use super::*;
+
+    fn plot_dirs(
+        dirs: &[PathBuf],
+        out: &Path,
+        labels: Option<&[String]>,
+    ) -> Result<Vec<PathBuf>, PlotError> {
+        let opts = PlotOptions {
+            labels: labels.map(<[String]>::to_vec),
+            ..PlotOptions::default()
+        };
+        plot(dirs, out, &opts, &ScanRequest::default())
+    }
     use crate::io::png::decode_rgb_png;
     use crate::io::style::series_colour;
     use plotters::style::RGBColor;
@@ -257,7 +423,7 @@ mod tests {
         ("clusters", "N (clusters)"),
         ("area", "A (lattice sites)"),
         ("compactness", "C_nr = C_r / (n − 1)"),
-        ("fractal_dimension", "D (from Rg ~ n^(1/D))"),
+        ("fractal_dimension", "D_ens (Rg ~ n^(1/D) across clusters)"),
     ];
 
     /// Checks the eight files: names, PNG size, SVG text.
@@ -269,7 +435,13 @@ mod tests {
         assert_eq!(written, expected);
         for (stem, y_label) in Y_LABELS {
             let (w, h, _) = decode_rgb_png(&out.join(format!("{stem}.png")));
-            assert_eq!((w, h), FIGURE_SIZE, "{stem}.png");
+            // Compactness has two panels; the D figure a line of notes.
+            let want = match stem {
+                "compactness" => (1400, 700),
+                "fractal_dimension" => (1000, 731),
+                _ => figures::FIGURE_SIZE,
+            };
+            assert_eq!((w, h), want, "{stem}.png");
             let svg = fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
             assert!(
                 svg.starts_with("<svg"),
@@ -299,7 +471,7 @@ mod tests {
         let written = plot_dirs(std::slice::from_ref(&dir), &out, None).unwrap();
         check_outputs(&out, &written, &["rho0.05"]);
         let svg = fs::read_to_string(out.join("clusters.svg")).unwrap();
-        assert!(svg.contains("theory (M10 fit)"));
+        assert!(svg.contains("Eq. 3 fit (in its window)"));
         let (_, _, pixels) = decode_rgb_png(&out.join("clusters.png"));
         let line = count_colour(&pixels, rgb(series_colour(0)), 0);
         let band = count_colour(&pixels, band_rgb(series_colour(0)), 3);
@@ -404,5 +576,163 @@ mod tests {
             }) => assert_eq!((line, column.as_str(), value.as_str()), (3, "t", "abc")),
             other => panic!("unexpected error {other}"),
         }
+    }
+
+    /// A scan's merged table: beta x n0, 2 x 2, the observables of `rate`.
+    fn write_scan(dir: &Path) {
+        let mut header = vec!["beta".to_owned(), "n0".to_owned(), "t".to_owned()];
+        for name in OBSERVABLES.map(|c| c.name()) {
+            for s in ["mean", "se", "n"] {
+                header.push(format!("{name}_{s}"));
+            }
+        }
+        let mut text = header.join(",") + "\n";
+        for (beta, n0, rate) in [
+            (0.005, 1000, 0.5),
+            (0.005, 2000, 1.0),
+            (0.05, 1000, 1.5),
+            (0.05, 2000, 2.0),
+        ] {
+            for t in times() {
+                let mut row = vec![beta.to_string(), n0.to_string(), t.to_string()];
+                for v in observables(t, rate) {
+                    row.push(cell(v));
+                    row.push(cell(v.map(|v| 0.04 * v.abs())));
+                    row.push(if v.is_some() {
+                        "8".to_owned()
+                    } else {
+                        "0".to_owned()
+                    });
+                }
+                text.push_str(&(row.join(",") + "\n"));
+            }
+        }
+        fs::write(dir.join("scan.csv"), text).unwrap();
+    }
+
+    #[test]
+    fn a_scan_overlays_one_curve_per_value_and_maps_two_axes() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("scan");
+        fs::create_dir_all(&dir).unwrap();
+        write_scan(&dir);
+        let out = tmp.path().join("figs");
+        let opts = PlotOptions::default();
+        let by_beta = ScanRequest {
+            by: Some("beta".to_owned()),
+            fixed: vec![("n0".to_owned(), 2000.0)],
+            ..ScanRequest::default()
+        };
+        let written = plot(std::slice::from_ref(&dir), &out, &opts, &by_beta).unwrap();
+        assert_eq!(written.len(), 8);
+        let svg = fs::read_to_string(out.join("area.svg")).unwrap();
+        for label in ["β = 0.005", "β = 0.05", "N0 = 2000"] {
+            assert!(svg.contains(label), "area.svg lacks {label:?}");
+        }
+        let (_, _, pixels) = decode_rgb_png(&out.join("clusters.png"));
+        for i in 0..2 {
+            assert!(
+                count_colour(&pixels, rgb(series_colour(i)), 0) > 300,
+                "curve {i}"
+            );
+        }
+        // n0 left free: ambiguous, and the message says how to fix it.
+        let free = ScanRequest {
+            by: Some("beta".to_owned()),
+            ..ScanRequest::default()
+        };
+        let err = plot(std::slice::from_ref(&dir), &out, &opts, &free).unwrap_err();
+        assert!(err.is_usage());
+        assert!(err.to_string().contains("--where n0=VALUE"), "{err}");
+        let unknown = ScanRequest {
+            by: Some("mu".to_owned()),
+            ..ScanRequest::default()
+        };
+        let err = plot(std::slice::from_ref(&dir), &out, &opts, &unknown).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("no axis `mu` (its axes: beta, n0)"),
+            "{err}"
+        );
+        let missing = ScanRequest {
+            by: Some("beta".to_owned()),
+            fixed: vec![("n0".to_owned(), 3000.0)],
+            ..ScanRequest::default()
+        };
+        let err = plot(std::slice::from_ref(&dir), &out, &opts, &missing).unwrap_err();
+        assert!(err.to_string().contains("values: 1000, 2000"), "{err}");
+        // The heat map of the final A_P over n0 x beta.
+        let heat = ScanRequest {
+            heatmap: Some(("n0".to_owned(), "beta".to_owned())),
+            ..ScanRequest::default()
+        };
+        let written = plot(std::slice::from_ref(&dir), &out, &opts, &heat).unwrap();
+        assert_eq!(
+            written,
+            [
+                out.join("heatmap-area_perimeter.png"),
+                out.join("heatmap-area_perimeter.svg")
+            ]
+        );
+        let svg = fs::read_to_string(&written[1]).unwrap();
+        // The cell of (n0 = 2000, beta = 0.05) shows its last A_P.
+        let last = chart::cell_text(observables(10000.0, 2.0)[1].unwrap());
+        assert!(svg.contains(&last), "heat map lacks the value {last}");
+        // Scan options on folders that are not a scan are refused.
+        let plain = tmp.path().join("plain");
+        fs::create_dir_all(&plain).unwrap();
+        write_timeseries(&plain, 1.0);
+        let err = plot(&[plain], &out, &opts, &by_beta).unwrap_err();
+        assert!(
+            matches!(err, PlotError::NotAScan { option: "--by" }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn options_change_axes_and_cut_points() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("e");
+        fs::create_dir_all(&dir).unwrap();
+        write_ensemble(&dir, 1.0, None);
+        let ds = runs::Dataset::load(&dir).unwrap();
+        let names = figures::labels(std::slice::from_ref(&ds), None);
+        let opts = PlotOptions {
+            time_scale: Scale::Linear,
+            log_y: vec![Key::Clusters],
+            limits: vec![(Key::Area, (0.0, 500.0))],
+            per_n0: true,
+            ..PlotOptions::default()
+        };
+        let figs = figures::standard_figures(std::slice::from_ref(&ds), &names, &opts);
+        let Body::Chart(chart) = &figs[0].panels[0].body else {
+            panic!("a chart");
+        };
+        // A linear time axis keeps t = 0; N / N0 starts at 1 (N0 from t = 0
+        // without parameters).
+        assert_eq!(chart.x.scale, Scale::Linear);
+        assert_eq!(chart.y.scale, Scale::Log);
+        assert_eq!(chart.lines[0].points[0], (0.0, 1.0));
+        let axis = axis::Axis::new(&chart.x, chart.lines[0].points.iter().map(|p| p.0));
+        assert_eq!(axis.lo, 0.0);
+        let Body::Chart(area) = &figs[1].panels[0].body else {
+            panic!("a chart");
+        };
+        assert_eq!(area.y.limits, Some((0.0, 500.0)));
+        // Cuts: a D_ens point needs 10 clusters per replica on average.
+        let line = figures::observable_line(
+            &ds,
+            Column::FractalDimension,
+            None,
+            series_colour(0),
+            Stroke::Solid,
+            1.0,
+            figures::Cuts {
+                min_replicas: 20,
+                min_clusters: 0.0,
+            },
+        );
+        // Every mean rests on 16 replicas here, fewer than 20: nothing drawn.
+        assert!(line.points.iter().all(|p| p.1.is_nan()));
     }
 }

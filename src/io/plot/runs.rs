@@ -1,15 +1,21 @@
-//! The data of the figures: what [`super::plot_dirs`] reads of each output
-//! folder ([`Run`]): the sample times, the [`OBSERVABLES`] (with their
-//! standard errors for an ensemble) and the optional theory curves.
+//! The data of the figures: one [`Dataset`] per curve family, read from an
+//! output folder of `run` or `ensemble` ([`Dataset::load`]) or from one grid
+//! point of a scan's merged table ([`super::scan`]).
 //!
-//! Values are kept as `Option<f64>`: any non-finite cell (empty, `NaN`,
-//! `inf`; see the NaN rule of [`crate::io::table`]) is a missing value,
-//! `None`, where the figures break their lines.
+//! A dataset holds the sample times, the [`OBSERVABLES`] (with standard
+//! errors and replica counts for an ensemble), the parameters it was run
+//! with (for labels and subtitles, from `ensemble.json` or `run.json` when
+//! present) and the optional theory curves of `theory.csv`.
+//!
+//! Conventions: values are `f64`, a non-finite one (empty cell, `NaN`,
+//! `inf`; the NaN rule of [`crate::io::table`]) is missing and breaks the
+//! lines. Parameters are kept as (name, text) pairs in the order of
+//! docs/model.md's table.
 //!
 //! Cost: linear in the rows read.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::io::fits::{TheoryCurves, load_theory};
 use crate::io::table::{Table, TableError};
@@ -19,7 +25,7 @@ use super::PlotError;
 
 /// The columns of `timeseries.csv` drawn, which every input file must
 /// provide (`ensemble.csv` as `<name>_mean` and `<name>_se`).
-pub(super) const OBSERVABLES: [Column; 6] = [
+pub const OBSERVABLES: [Column; 6] = [
     Column::Clusters,
     Column::AreaPerimeter,
     Column::AreaGyration,
@@ -28,68 +34,235 @@ pub(super) const OBSERVABLES: [Column; 6] = [
     Column::FractalDimension,
 ];
 
-/// One observable of one folder: values and, for ensembles, standard errors.
-pub(super) struct Observed {
-    pub value: Vec<Option<f64>>,
-    pub se: Option<Vec<Option<f64>>>,
+/// Columns drawn when present (older files lack them).
+pub const OPTIONAL: [Column; 2] = [Column::DMr, Column::FractalDimensionClusters];
+
+/// One observable of one dataset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observed {
+    /// The value (ensemble mean) at every sample time.
+    pub value: Vec<f64>,
+    /// Its standard error over replicas (ensembles only).
+    pub se: Option<Vec<f64>>,
+    /// The replicas the mean rests on (ensembles only; for columns that
+    /// cannot be undefined, every replica).
+    pub n: Option<Vec<f64>>,
 }
 
-/// Everything drawn for one folder.
-pub(super) struct Run {
-    pub label: String,
-    pub t: Vec<Option<f64>>,
+/// Everything drawn for one curve family.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// Where it came from (a folder, or a scan's grid point).
+    pub origin: String,
+    /// Its parameters, `(name, value)` as written in the input (for
+    /// labels).
+    pub params: Vec<(String, String)>,
+    /// Engine, when known.
+    pub engine: Option<String>,
+    /// Replicas of an ensemble (`None`: one trajectory).
+    pub replicas: Option<usize>,
+    /// Sample times, sweeps.
+    pub t: Vec<f64>,
+    /// The observables read.
     pub columns: HashMap<Column, Observed>,
+    /// Theory curves of `theory.csv`.
     pub theory: Option<TheoryCurves>,
 }
 
-/// The column `name` of `table`, non-finite values as `None`.
-fn finite_column(table: &Table, name: &str) -> Result<Vec<Option<f64>>, TableError> {
-    Ok(table
-        .column(name)?
-        .iter()
-        .map(|&v| v.is_finite().then_some(v))
-        .collect())
+/// The parameters shown in labels, in this order (docs/model.md names).
+const SHOWN: [&str; 11] = [
+    "L",
+    "n0",
+    "beta",
+    "n_c",
+    "mu",
+    "deposition",
+    "eps",
+    "neighbourhood",
+    "boundary",
+    "order",
+    "n_min",
+];
+
+/// The symbol of a parameter in labels (`beta` as β, `n0` as N0).
+pub fn param_name(name: &str) -> &str {
+    match name {
+        "beta" => "β",
+        "mu" => "μ",
+        "n0" => "N0",
+        other => other,
+    }
 }
 
-impl Run {
-    /// Reads `dir/ensemble.csv` (preferred) or `dir/timeseries.csv`, and
+/// `name = value` as a label shows it (`β = 0.005`; the density is added to
+/// n0 when L is known; the words of `deposition`, `neighbourhood` and
+/// `boundary` alone).
+pub fn param_text(name: &str, value: &str, l: Option<f64>) -> String {
+    match name {
+        "n0" => match (value.parse::<f64>(), l) {
+            (Ok(n0), Some(l)) => format!("N0 = {value} (ρ = {})", n0 / (l * l)),
+            _ => format!("N0 = {value}"),
+        },
+        "deposition" | "neighbourhood" | "boundary" => value.to_owned(),
+        "order" => format!("order {value}"),
+        _ => format!("{} = {value}", param_name(name)),
+    }
+}
+
+/// The text of a JSON parameter value (strings unquoted, `[3.0,2.0,1.0]`
+/// as `(3, 2, 1)`).
+fn json_text(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Array(items) => {
+            let inner: Vec<String> = items.iter().map(json_text).collect();
+            format!("({})", inner.join(", "))
+        }
+        serde_json::Value::Number(n) => match n.as_f64() {
+            Some(f) if f.fract() == 0.0 && f.abs() < 1e15 => format!("{}", f as i64),
+            _ => n.to_string(),
+        },
+        other => other.to_string(),
+    }
+}
+
+/// The shown parameters of a `params` JSON object, in [`SHOWN`] order.
+pub fn params_of(value: &serde_json::Value) -> Vec<(String, String)> {
+    SHOWN
+        .iter()
+        .filter_map(|&k| value.get(k).map(|v| (k.to_owned(), json_text(v))))
+        .collect()
+}
+
+/// What `ensemble.json` or `run.json` says: parameters, engine, replicas.
+struct Info {
+    params: Vec<(String, String)>,
+    engine: Option<String>,
+    replicas: Option<usize>,
+}
+
+fn read_info(dir: &Path) -> Info {
+    let read = |name: &str| -> Option<serde_json::Value> {
+        let text = std::fs::read_to_string(dir.join(name)).ok()?;
+        serde_json::from_str(&text).ok()
+    };
+    match read("ensemble.json").or_else(|| read("run.json")) {
+        Some(v) => Info {
+            params: v.get("params").map(params_of).unwrap_or_default(),
+            engine: v.get("engine").and_then(|e| e.as_str()).map(str::to_owned),
+            replicas: v
+                .get("replicas")
+                .and_then(serde_json::Value::as_u64)
+                .map(|r| r as usize),
+        },
+        None => Info {
+            params: Vec::new(),
+            engine: None,
+            replicas: None,
+        },
+    }
+}
+
+impl Dataset {
+    /// Reads `dir/ensemble.csv` (preferred) or `dir/timeseries.csv`, the
+    /// parameters of `dir/ensemble.json` or `dir/run.json` when present, and
     /// `dir/theory.csv` when present.
-    pub fn load(dir: &Path, label: String) -> Result<Self, PlotError> {
+    pub fn load(dir: &Path) -> Result<Dataset, PlotError> {
+        if !dir.is_dir() {
+            return Err(PlotError::NoFolder {
+                dir: dir.to_path_buf(),
+            });
+        }
         let ensemble = dir.join("ensemble.csv");
         let timeseries = dir.join("timeseries.csv");
-        let (table, is_ensemble) = if ensemble.is_file() {
-            (Table::read(&ensemble)?, true)
+        let (path, is_ensemble) = if ensemble.is_file() {
+            (ensemble, true)
         } else if timeseries.is_file() {
-            (Table::read(&timeseries)?, false)
+            (timeseries, false)
         } else {
             return Err(PlotError::NoData {
                 dir: dir.to_path_buf(),
             });
         };
-        let t = finite_column(&table, "t")?;
-        let mut columns = HashMap::new();
-        for column in OBSERVABLES {
-            let name = column.name();
-            let observed = if is_ensemble {
-                Observed {
-                    value: finite_column(&table, &format!("{name}_mean"))?,
-                    se: Some(finite_column(&table, &format!("{name}_se"))?),
-                }
-            } else {
-                Observed {
-                    value: finite_column(&table, name)?,
-                    se: None,
-                }
-            };
-            columns.insert(column, observed);
-        }
-        Ok(Self {
-            label,
-            t,
-            columns,
+        let table = Table::read(&path)?;
+        let info = read_info(dir);
+        let replicas = if is_ensemble {
+            info.replicas.or_else(|| {
+                table
+                    .optional_column("replicas")
+                    .and_then(|r| r.first().map(|&v| v as usize))
+            })
+        } else {
+            None
+        };
+        Ok(Dataset {
+            origin: dir.display().to_string(),
+            params: info.params,
+            engine: info.engine,
+            replicas,
+            t: table.column("t")?.to_vec(),
+            columns: read_columns(&table, is_ensemble, &path)?,
             theory: load_theory(dir)?,
         })
     }
+
+    /// The value of parameter `name`, if known.
+    pub fn param(&self, name: &str) -> Option<&str> {
+        self.params
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// Reads the drawn columns of a table: `<name>_mean`, `_se` and `_n` of an
+/// ensemble (or scan), `<name>` of a time series.
+pub(super) fn read_columns(
+    table: &Table,
+    is_ensemble: bool,
+    path: &Path,
+) -> Result<HashMap<Column, Observed>, TableError> {
+    let mut columns = HashMap::new();
+    let read = |column: Column, required: bool| -> Result<Option<Observed>, TableError> {
+        let name = column.name();
+        let get = |n: &str| -> Result<Option<Vec<f64>>, TableError> {
+            match table.optional_column(n) {
+                Some(v) => Ok(Some(v.to_vec())),
+                None if required => Err(TableError::MissingColumn {
+                    path: PathBuf::from(path),
+                    column: n.to_owned(),
+                }),
+                None => Ok(None),
+            }
+        };
+        if is_ensemble {
+            let Some(value) = get(&format!("{name}_mean"))? else {
+                return Ok(None);
+            };
+            let se = get(&format!("{name}_se"))?;
+            let n = table
+                .optional_column(&format!("{name}_n"))
+                .map(<[f64]>::to_vec);
+            Ok(Some(Observed { value, se, n }))
+        } else {
+            Ok(get(name)?.map(|value| Observed {
+                value,
+                se: None,
+                n: None,
+            }))
+        }
+    };
+    for column in OBSERVABLES {
+        if let Some(o) = read(column, true)? {
+            columns.insert(column, o);
+        }
+    }
+    for column in OPTIONAL {
+        if let Some(o) = read(column, false)? {
+            columns.insert(column, o);
+        }
+    }
+    Ok(columns)
 }
 
 #[cfg(test)]
@@ -97,18 +270,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn non_finite_cells_are_missing_values() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("x.csv");
-        std::fs::write(&path, "t,v\n0,NaN\n1,\n2,inf\n3,2.5\n4,-inf\n").unwrap();
-        let table = Table::read(&path).unwrap();
+    fn parameters_read_as_labels_show_them() {
+        let v: serde_json::Value = serde_json::from_str(
+            r#"{"L": 200, "n0": 500, "beta": 0.005, "n_c": "inf", "eps": [3.0, 2.0, 1.0], "seed": 4}"#,
+        )
+        .unwrap();
+        let p = params_of(&v);
+        assert_eq!(p[0], ("L".to_owned(), "200".to_owned()));
+        assert_eq!(p[2], ("beta".to_owned(), "0.005".to_owned()));
+        assert!(p.iter().any(|(k, v)| k == "eps" && v == "(3, 2, 1)"));
+        assert!(!p.iter().any(|(k, _)| k == "seed"));
+        assert_eq!(param_text("beta", "0.005", None), "β = 0.005");
         assert_eq!(
-            finite_column(&table, "v").unwrap(),
-            [None, None, None, Some(2.5), None]
+            param_text("n0", "500", Some(200.0)),
+            "N0 = 500 (ρ = 0.0125)"
         );
-        assert!(matches!(
-            finite_column(&table, "w"),
-            Err(TableError::MissingColumn { .. })
-        ));
     }
 }
