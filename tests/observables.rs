@@ -163,9 +163,11 @@ fn run_writes_observables_sizes_tables_and_snapshots() {
     let cells: u64 = table.iter().map(|r| r[1].parse::<u64>().unwrap()).sum();
     assert_eq!(cells, 160);
 
-    // Snapshots: L * 4 pixels wide, plus a 36-pixel title strip.
+    // Snapshots: L * 4 pixels wide (wider when the title needs it), plus a
+    // 36-pixel title strip.
     for t in [0, 150, 300] {
-        assert_eq!(png_size(&dir.join(format!("snapshot-{t}.png"))), (160, 196));
+        let (w, h) = png_size(&dir.join(format!("snapshot-{t}.png")));
+        assert!((160..200).contains(&w) && h == 196, "{w} x {h}");
     }
 
     // Times after t_max are a usage error (exit code 2).
@@ -250,7 +252,18 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
     assert!(report["k"]["k"].as_f64().unwrap() > 0.0);
     assert!(report["k"]["window"].is_array());
     let (h, theory) = read_csv(&one.join("theory.csv"));
-    assert_eq!(h, ["t", "clusters", "area_perimeter", "area_gyration"]);
+    assert_eq!(
+        h,
+        [
+            "t",
+            "clusters",
+            "clusters_plateau",
+            "area_perimeter",
+            "area_perimeter_eq3",
+            "area_gyration",
+            "area_gyration_eq3"
+        ]
+    );
     assert!(theory.len() > 50);
 
     // plot: the ensemble (with its theory) overlaid with one replica.
@@ -265,16 +278,18 @@ fn ensemble_is_identical_for_any_thread_count_then_fits_and_plots() {
         "--labels",
         "ensemble,replica 0",
     ]);
-    for name in ["clusters", "area", "compactness", "fractal_dimension"] {
-        assert_eq!(
-            png_size(&figs.join(format!("{name}.png"))),
-            (1000, 700),
-            "{name}"
-        );
+    // Compactness has two panels side by side; the D figure a line of notes.
+    for (name, size) in [
+        ("clusters", (1000, 700)),
+        ("area", (1000, 700)),
+        ("compactness", (1400, 700)),
+        ("fractal_dimension", (1000, 731)),
+    ] {
+        assert_eq!(png_size(&figs.join(format!("{name}.png"))), size, "{name}");
         let svg = fs::read_to_string(figs.join(format!("{name}.svg"))).unwrap();
         assert!(
             svg.starts_with("<svg")
-                && svg.contains("width=\"1000\"")
+                && svg.contains(&format!("width=\"{}\"", size.0))
                 && svg.trim_end().ends_with("</svg>")
         );
         assert!(svg.contains("replica 0"), "{name}.svg lacks the legend");
@@ -340,7 +355,8 @@ fn resume_continues_sizes_and_snapshots_and_checkpoints_can_be_pictured() {
     // A checkpoint pictured on its own, with its per-cluster table.
     let pics = root.join("pics");
     ok(&["snapshot", s(&ckpt), "--out", s(&pics), "--clusters"]);
-    assert_eq!(png_size(&pics.join("snapshot-300.png")), (160, 196));
+    let (w, h) = png_size(&pics.join("snapshot-300.png"));
+    assert!((160..200).contains(&w) && h == 196, "{w} x {h}");
     let (_, table) = read_csv(&pics.join("clusters-300.csv"));
     assert_eq!(
         table

@@ -32,6 +32,10 @@ pub struct PaperArgs {
     /// it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Run every ensemble again (removes DIR/runs first) instead of reading
+    /// the finished ones back; needed after a change of an engine.
+    #[arg(long)]
+    pub fresh: bool,
     /// No progress lines.
     #[arg(long, short)]
     pub quiet: bool,
@@ -48,6 +52,7 @@ pub fn run(args: PaperArgs) -> anyhow::Result<ExitCode> {
             time_scale: args.time_scale,
         },
         threads: args.threads,
+        fresh: args.fresh,
     };
     let bar = Mutex::new(None::<indicatif::ProgressBar>);
     let quiet = args.quiet;

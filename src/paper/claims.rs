@@ -8,9 +8,9 @@
 //!   a direction. "a > b" holds when Welch's test of the per-replica values
 //!   gives p < ALPHA in that direction; an ordering of several holds when
 //!   every adjacent pair does.
-//! - A mean curve is used only where the replicas hold on average at least
-//!   [`MIN_AGGREGATES`] aggregates (before, a mean over one or two fresh
-//!   aggregates is noise); a peak time is that of the running mean over
+//! - A mean over aggregates is used only where the replicas hold at least
+//!   [`MIN_AGGREGATES`] aggregates together (before, a mean over a few
+//!   fresh aggregates is noise; see [`well_measured`]); a peak time is that of the running mean over
 //!   [`SMOOTH`] consecutive samples (a quarter of a decade at `log:20`),
 //!   and its uncertainty comes from [`BOOTSTRAP`] resamples of the replicas
 //!   (fixed seed): an ordering of peak times holds when it holds in at least
@@ -34,8 +34,15 @@ use crate::validate::stats::{Summary, welch};
 /// Significance level of every test.
 pub const ALPHA: f64 = 0.01;
 
-/// Fewest aggregates per replica (mean) where a mean curve is used.
-pub const MIN_AGGREGATES: f64 = 5.0;
+/// Fewest aggregates, all replicas together, behind a mean over aggregates
+/// that the claims and figures use.
+pub const MIN_AGGREGATES: f64 = 50.0;
+
+/// Whether a mean over aggregates rests on at least [`MIN_AGGREGATES`]
+/// aggregates: `mean_aggregates` per replica over `replicas` replicas.
+pub fn well_measured(mean_aggregates: f64, replicas: u64) -> bool {
+    mean_aggregates * replicas as f64 >= MIN_AGGREGATES
+}
 
 /// Samples in the running mean that locates a peak.
 pub const SMOOTH: usize = 5;
@@ -142,7 +149,11 @@ pub fn pm(mean: f64, se: f64) -> String {
     if !mean.is_finite() {
         return "n/a".to_owned();
     }
-    let digits = (3 - mean.abs().max(1e-300).log10().floor() as i32).clamp(0, 6) as usize;
+    let digits = if mean == 0.0 {
+        1
+    } else {
+        (3 - mean.abs().log10().floor() as i32).clamp(0, 6) as usize
+    };
     if se.is_finite() {
         format!("{mean:.digits$} ± {se:.digits$}")
     } else {
@@ -203,15 +214,14 @@ fn decreasing(groups: &[(String, Vec<f64>)]) -> (String, Verdict) {
 pub type Curve = Vec<(f64, f64, f64)>;
 
 /// The mean curve of `c` over replicas, with standard errors, at every
-/// sample time where the replicas hold at least [`MIN_AGGREGATES`]
-/// aggregates on average: `(t, mean, se)`.
+/// sample time where it is [`well_measured`]: `(t, mean, se)`.
 pub fn masked_curve(e: &Ensemble, c: Column) -> Vec<(f64, f64, f64)> {
     let aggregates = e.moments(Column::Aggregates);
     e.t()
         .iter()
         .zip(e.moments(c))
         .zip(aggregates)
-        .filter(|((_, m), a)| a.mean >= MIN_AGGREGATES && m.mean.is_finite())
+        .filter(|((_, m), a)| well_measured(a.mean, e.spec.replicas) && m.mean.is_finite())
         .map(|((&t, m), _)| (t, m.mean, m.se))
         .collect()
 }
@@ -275,7 +285,7 @@ fn peak_shape(e: &Ensemble, c: Column, chosen: &[usize], mask: &[usize]) -> Peak
 fn mask_of(e: &Ensemble) -> Vec<usize> {
     let aggregates = e.moments(Column::Aggregates);
     (0..e.t().len())
-        .filter(|&i| aggregates[i].mean >= MIN_AGGREGATES)
+        .filter(|&i| well_measured(aggregates[i].mean, e.spec.replicas))
         .collect()
 }
 
@@ -441,8 +451,9 @@ pub fn d_ens_curve(e: &Ensemble, min_clusters: f64) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-/// Fewest clusters behind a replica's D_ens in the report's D curves.
-pub const D_MIN_CLUSTERS: f64 = 10.0;
+/// Fewest clusters behind a replica's D_ens in the report's D curves (a
+/// slope through a handful of the first aggregates can be anything).
+pub const D_MIN_CLUSTERS: f64 = 20.0;
 
 /// Every claim, in the order of the paper.
 pub fn claims(a: &Analysis) -> Vec<Claim> {
@@ -637,13 +648,15 @@ pub fn claims(a: &Analysis) -> Vec<Claim> {
             let p1 = p_greater(&t_halves(d2000), &t_halves(big));
             let p2 = p_greater(&big.last(Column::Size), &d2000.last(Column::Size));
             let spanning = pm_of(&big.last(Column::Spanning));
+            let n0_ratio: Vec<f64> = big.at(Column::Clusters, 0.0).iter().map(|v| v / big.spec.params.n0 as f64).collect();
             match (p1, p2) {
                 (Some(p1), Some(p2)) => (
                     format!(
-                        "t(N0/2) = {} vs {} ({}); size = {} vs {} ({}); spanning aggregates at the end: {spanning}",
+                        "t(N0/2) = {} vs {} ({}; at ρ = 0.25 touching cells make N(0)/N0 = {}); size = {} vs {} ({}); spanning aggregates at the end: {spanning}",
                         pm_of(&t_halves(big)),
                         pm_of(&t_halves(d2000)),
                         p_text(p1),
+                        pm_of(&n0_ratio),
                         pm_of(&big.last(Column::Size)),
                         pm_of(&d2000.last(Column::Size)),
                         p_text(p2)
@@ -1244,7 +1257,7 @@ fn dimension_claims(a: &Analysis, fast_first: &[&Ensemble]) -> Vec<Claim> {
     out.push(claim(
         "7-increase-bands",
         "Fig. 7 (our analysis)",
-        "... within one band of sizes (clusters pooled over replicas), where the slope does not mix compact small clusters with young branched large ones.",
+        "... within one band of sizes (clusters pooled over replicas), where the slope mixes fewer kinds of cluster.",
         &format!("D of every size band with ≥ {} pooled clusters at ≥ 3 times never decreases by more than 3 standard errors", super::dimension::MIN_POOLED),
         if band_parts.is_empty() { ("no band has enough clusters".to_owned(), Verdict::Undetermined) } else { join(band_parts) },
     ));

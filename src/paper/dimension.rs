@@ -4,11 +4,11 @@
 //! mean Rg per size ([`rg_by_size`], the scatter that shows why D_ens dips).
 //!
 //! Why: D_ens of one time is a slope across the clusters of that time. When
-//! the small aggregates have already compacted (Rg ~ n^(1/2)) while the
-//! large ones, made by recent merges, are still branched, Rg grows faster
-//! with n than within any one cluster's history, and the slope measures that
-//! *differential compaction*, not a shape. Within a narrow band of sizes the
-//! slope no longer mixes old compact clusters with young branched ones.
+//! clusters of one size differ in age and compaction, and the larger ones
+//! are the more recently merged and branched, Rg grows faster with n across
+//! the population than within any one cluster, and the slope measures that
+//! mixture, not a shape. A narrow band of sizes mixes less (the report shows
+//! how much is left).
 //!
 //! Conventions: ordinary least squares of ln Rg on ln n; D = 1/slope, its
 //! standard error by the delta method, `se(slope) / slope^2`. A point needs

@@ -5,7 +5,7 @@
 //!
 //! Conventions: time on a log axis (t > 0); means over aggregates are drawn
 //! only where the replicas hold on average at least
-//! [`super::claims::MIN_AGGREGATES`] aggregates; D_ens with the cut of
+//! [`super::claims::MIN_AGGREGATES`] aggregates together; D_ens with the cut of
 //! [`super::claims::d_ens_curve`]; theory curves dotted (the fits that work)
 //! or dashed (the paper's procedure), only over the times they were fitted
 //! on (Eq. 3 only inside its window).
@@ -15,7 +15,7 @@
 use plotters::style::{BLACK, RGBColor};
 
 use super::Analysis;
-use super::claims::{D_DLA, D_MIN_CLUSTERS, MIN_AGGREGATES, d_ens_curve};
+use super::claims::{D_DLA, D_MIN_CLUSTERS, MIN_AGGREGATES, d_ens_curve, well_measured};
 use super::dimension::rg_by_size;
 use super::runs::Ensemble;
 use crate::io::plot::runs::param_text;
@@ -85,7 +85,7 @@ fn mean_line(
     let mut line = Line::new(label, colour, stroke);
     let aggregates = e.moments(Column::Aggregates);
     for ((&t, m), a) in e.t().iter().zip(e.moments(c)).zip(aggregates) {
-        let shown = !over_aggregates(c) || a.mean >= MIN_AGGREGATES;
+        let shown = !over_aggregates(c) || well_measured(a.mean, e.spec.replicas);
         if !shown || !m.mean.is_finite() {
             line.points.push((t, f64::NAN));
             continue;
@@ -396,21 +396,19 @@ fn fig4(a: &Analysis) -> Figure {
 }
 
 fn fig5(a: &Analysis) -> Figure {
-    let dens: Vec<&Ensemble> = ["density-500", "density-1000", "density-2000"]
-        .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
-    let mut left = panel(
-        'a',
-        "Mean aggregate area A_P, three densities",
-        subtitle(&dens),
-        chart(
-            T,
-            AxisSpec::new("A_P (lattice sites)", Scale::Linear),
-            family(&dens, Column::AreaPerimeter, by_rho, Stroke::Solid, one),
-            Vec::new(),
-        ),
-    );
+    let dens = ensembles(a, &["density-500", "density-1000", "density-2000"]);
+    let mut left = panels_of(
+        &dens,
+        by_rho,
+        &[(
+            "Mean aggregate area A_P, three densities",
+            Column::AreaPerimeter,
+            "A_P (lattice sites)",
+            Scale::Linear,
+            one,
+        )],
+    )
+    .remove(0);
     let b05 = a.ensemble("beta-0.05");
     for (k, (t, cells)) in b05.snapshots.iter().enumerate().skip(1) {
         if let Some(w) = zoom(b05.spec.params.l, cells) {
@@ -429,10 +427,7 @@ fn fig5(a: &Analysis) -> Figure {
             });
         }
     }
-    let betas: Vec<&Ensemble> = ["beta-0.0005", "beta-0.005", "beta-0.05"]
-        .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
+    let betas = ensembles(a, &["beta-0.0005", "beta-0.005", "beta-0.05"]);
     let mut lines = family(&betas, Column::AreaPerimeter, by_beta, Stroke::Solid, one);
     for (i, curve) in a.beta.joint_curves.iter().enumerate() {
         let mut l = Line::new(None, series_colour(i), Stroke::Dotted);
@@ -483,27 +478,23 @@ fn fig5(a: &Analysis) -> Figure {
         vec![left, right],
         2,
         vec![format!(
-            "A_P = P²/(4π), mean over aggregates, drawn where the replicas hold ≥ {MIN_AGGREGATES} aggregates on average. Insets of (a): the largest aggregate of Fig. 3's replica 0."
+            "A_P = P²/(4π), mean over aggregates, drawn where the replicas hold ≥ {MIN_AGGREGATES} aggregates together. Insets of (a): the largest aggregate of Fig. 3's replica 0."
         )],
     )
 }
 
 fn fig6(a: &Analysis) -> Figure {
-    let dens: Vec<&Ensemble> = ["density-500", "density-1000", "density-2000"]
-        .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
-    let mut left = panel(
-        'a',
-        "Compactness C_r, three densities",
-        subtitle(&dens),
-        chart(
-            T,
-            AxisSpec::new("C_r (bonds per aggregate)", Scale::Linear),
-            family(&dens, Column::Bonds, by_rho, Stroke::Solid, one),
-            Vec::new(),
-        ),
-    );
+    let dens = ensembles(a, &["density-500", "density-1000", "density-2000"]);
+    let c_r = |title| {
+        [(
+            title,
+            Column::Bonds,
+            "C_r (bonds per aggregate)",
+            Scale::Linear,
+            one as fn(&Ensemble) -> f64,
+        )]
+    };
+    let mut left = panels_of(&dens, by_rho, &c_r("Compactness C_r, three densities")).remove(0);
     left.insets.push(Inset {
         title: "C_nr = C_r/(n − 1)".to_owned(),
         body: Body::Chart(Chart {
@@ -515,21 +506,14 @@ fn fig6(a: &Analysis) -> Figure {
         }),
         fraction: 0.42,
     });
-    let betas: Vec<&Ensemble> = ["beta-0.0005", "beta-0.005", "beta-0.05"]
-        .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
-    let right = panel(
-        'b',
-        "Compactness C_r, three rolling coefficients",
-        subtitle(&betas),
-        chart(
-            T,
-            AxisSpec::new("C_r (bonds per aggregate)", Scale::Linear),
-            family(&betas, Column::Bonds, by_beta, Stroke::Solid, one),
-            Vec::new(),
-        ),
-    );
+    let betas = ensembles(a, &["beta-0.0005", "beta-0.005", "beta-0.05"]);
+    let mut right = panels_of(
+        &betas,
+        by_beta,
+        &c_r("Compactness C_r, three rolling coefficients"),
+    )
+    .remove(0);
+    right.letter = Some('b');
     figure(
         "fig6-compactness",
         "Fig. 6: compactness of the aggregates",
@@ -540,10 +524,7 @@ fn fig6(a: &Analysis) -> Figure {
 }
 
 fn fig7(a: &Analysis) -> Figure {
-    let betas: Vec<&Ensemble> = ["beta-0.0005", "beta-0.005", "beta-0.05"]
-        .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
+    let betas = ensembles(a, &["beta-0.0005", "beta-0.005", "beta-0.05"]);
     let mut lines = Vec::new();
     for (i, e) in betas.iter().enumerate() {
         lines.push(curve_line(
@@ -682,56 +663,76 @@ fn dimension_figure(a: &Analysis) -> Figure {
     panels.push(scatter);
     figure(
         "fig-dimension-bands",
-        "Why D_ens dips: differential compaction",
+        "Why D_ens dips: a slope across a mixed population",
         panels,
         3,
         vec![format!(
-            "(a), (b): D from ln Rg against ln n over the clusters of one size band, all replicas pooled (≥ {} clusters a point); dotted: all n ≥ n_min pooled. (c): small clusters are compact (slope 1/2) long before large ones.",
+            "(a), (b): D from ln Rg against ln n over the clusters of one size band, all replicas pooled (≥ {} clusters a point); dotted: all n ≥ n_min pooled. (c): mean Rg against n at three times; where it rises faster than the DLA line, the slope across sizes gives a D below that of any one aggregate.",
             super::dimension::MIN_POOLED
         )],
     )
 }
 
-fn critical_size_figure(a: &Analysis) -> Figure {
-    let list: Vec<&Ensemble> = ["diffusion-nc10", "diffusion-nc20", "diffusion-nc30"]
+/// The ensembles `names` of `a`.
+fn ensembles<'a>(a: &'a Analysis, names: &[&str]) -> Vec<&'a Ensemble> {
+    names.iter().map(|n| a.ensemble(n)).collect()
+}
+
+/// One panel of a family of ensembles: title, column, value axis label and
+/// scale, and what the values are divided by.
+type PanelOf = (
+    &'static str,
+    Column,
+    &'static str,
+    Scale,
+    fn(&Ensemble) -> f64,
+);
+
+/// Panels (a), (b), ... of `list` labelled by `label`, one per entry of
+/// `specs`.
+fn panels_of(list: &[&Ensemble], label: fn(&Ensemble) -> String, specs: &[PanelOf]) -> Vec<Panel> {
+    specs
         .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
-    let panels = vec![
-        panel(
-            'a',
-            "N(t)",
-            subtitle(&list),
-            chart(
-                T,
-                AxisSpec::new("N (clusters)", Scale::Log),
-                family(&list, Column::Clusters, by_nc, Stroke::Solid, one),
-                Vec::new(),
+        .enumerate()
+        .map(|(i, &(title, column, y, scale, divisor))| {
+            panel(
+                (b'a' + i as u8) as char,
+                title,
+                subtitle(list),
+                chart(
+                    T,
+                    AxisSpec::new(y, scale),
+                    family(list, column, label, Stroke::Solid, divisor),
+                    Vec::new(),
+                ),
+            )
+        })
+        .collect()
+}
+
+fn critical_size_figure(a: &Analysis) -> Figure {
+    let list = ensembles(a, &["diffusion-nc10", "diffusion-nc20", "diffusion-nc30"]);
+    let panels = panels_of(
+        &list,
+        by_nc,
+        &[
+            ("N(t)", Column::Clusters, "N (clusters)", Scale::Log, one),
+            (
+                "Mean aggregate size",
+                Column::Size,
+                "n (cells)",
+                Scale::Linear,
+                one,
             ),
-        ),
-        panel(
-            'b',
-            "Mean aggregate size",
-            subtitle(&list),
-            chart(
-                T,
-                AxisSpec::new("n (cells)", Scale::Linear),
-                family(&list, Column::Size, by_nc, Stroke::Solid, one),
-                Vec::new(),
+            (
+                "Normalised compactness C_nr",
+                Column::BondsNormalized,
+                "C_nr",
+                Scale::Linear,
+                one,
             ),
-        ),
-        panel(
-            'c',
-            "Normalised compactness C_nr",
-            subtitle(&list),
-            chart(
-                T,
-                AxisSpec::new("C_nr", Scale::Linear),
-                family(&list, Column::BondsNormalized, by_nc, Stroke::Solid, one),
-                Vec::new(),
-            ),
-        ),
-    ];
+        ],
+    );
     figure(
         "fig-critical-size",
         "Diffusion alone with n_c = 10, 20, 30 (text of Sec. 3.1)",
@@ -742,45 +743,28 @@ fn critical_size_figure(a: &Analysis) -> Figure {
 }
 
 fn high_density_figure(a: &Analysis) -> Figure {
-    let list: Vec<&Ensemble> = ["density-2000", "density-10000"]
-        .iter()
-        .map(|n| a.ensemble(n))
-        .collect();
-    let panels = vec![
-        panel(
-            'a',
-            "N(t)/N0",
-            subtitle(&list),
-            chart(
-                T,
-                AxisSpec::new("N / N0", Scale::Log),
-                family(&list, Column::Clusters, by_rho, Stroke::Solid, per_n0),
-                Vec::new(),
+    let list = ensembles(a, &["density-2000", "density-10000"]);
+    let panels = panels_of(
+        &list,
+        by_rho,
+        &[
+            ("N(t)/N0", Column::Clusters, "N / N0", Scale::Log, per_n0),
+            (
+                "Mean aggregate size",
+                Column::Size,
+                "n (cells)",
+                Scale::Log,
+                one,
             ),
-        ),
-        panel(
-            'b',
-            "Mean aggregate size",
-            subtitle(&list),
-            chart(
-                T,
-                AxisSpec::new("n (cells)", Scale::Log),
-                family(&list, Column::Size, by_rho, Stroke::Solid, one),
-                Vec::new(),
+            (
+                "Normalised compactness C_nr",
+                Column::BondsNormalized,
+                "C_nr",
+                Scale::Linear,
+                one,
             ),
-        ),
-        panel(
-            'c',
-            "Normalised compactness C_nr",
-            subtitle(&list),
-            chart(
-                T,
-                AxisSpec::new("C_nr", Scale::Linear),
-                family(&list, Column::BondsNormalized, by_rho, Stroke::Solid, one),
-                Vec::new(),
-            ),
-        ),
-    ];
+        ],
+    );
     figure(
         "fig-high-density",
         "N0 = 10000 against N0 = 2000 (text of Sec. 3.2)",

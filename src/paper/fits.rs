@@ -102,14 +102,25 @@ pub struct AcrossBeta {
     pub rms_log_residual: Vec<f64>,
     /// Parameters at a bound, per member.
     pub at_bound: Vec<Vec<String>>,
+    /// The model's late relaxation time, `tau_c / (1 - kappa N_end tau_c)`
+    /// (N_end: the N(t) of the fit at the last sample), sweeps; infinite
+    /// when the growth term outweighs the relaxation.
+    pub tau_eff: Vec<f64>,
     /// The shared rate constant, when one is.
     pub rate: Option<(f64, f64)>,
     /// d ln tau_c / d ln beta.
     pub slope: Option<Slope>,
 }
 
+/// The late relaxation time of Eq. 4 with rate `rate` and N(t) ending at
+/// `n_end`: A relaxes as exp(-(1/tau_c - rate N_end) t).
+fn tau_eff(tau_c: f64, rate: f64, n_end: f64) -> f64 {
+    let r = 1.0 / tau_c - rate * n_end;
+    if r > 0.0 { 1.0 / r } else { f64::INFINITY }
+}
+
 impl AcrossBeta {
-    fn of_joint(method: &str, beta: &[f64], fit: &JointFit) -> AcrossBeta {
+    fn of_joint(method: &str, beta: &[f64], fit: &JointFit, n_end: &[f64]) -> AcrossBeta {
         let tau_c: Vec<f64> = fit.members.iter().map(|m| m.tau_c).collect();
         let tau_c_se: Vec<f64> = fit.members.iter().map(|m| m.tau_c_se).collect();
         AcrossBeta {
@@ -122,6 +133,12 @@ impl AcrossBeta {
             a_final_se: fit.members.iter().map(|m| m.a_final_se).collect(),
             rms_log_residual: fit.members.iter().map(|m| m.rms_log_residual).collect(),
             at_bound: fit.members.iter().map(|m| m.at_bound.clone()).collect(),
+            tau_eff: fit
+                .members
+                .iter()
+                .zip(n_end)
+                .map(|(m, &n)| tau_eff(m.tau_c, fit.rate, n))
+                .collect(),
             rate: Some((fit.rate, fit.rate_se)),
         }
     }
@@ -157,6 +174,16 @@ impl BetaFits {
     pub fn of(betas: &[&Ensemble], own: &[&EnsembleFit]) -> BetaFits {
         let beta: Vec<f64> = betas.iter().map(|e| e.spec.params.beta).collect();
         let means: Vec<Means> = betas.iter().map(|e| Means::of(e)).collect();
+        let n_end: Vec<f64> = means
+            .iter()
+            .map(|m| {
+                m.n.iter()
+                    .rev()
+                    .copied()
+                    .find(|v| v.is_finite())
+                    .unwrap_or(f64::NAN)
+            })
+            .collect();
         let per_beta = || -> Result<AcrossBeta, String> {
             let fits = own
                 .iter()
@@ -180,6 +207,11 @@ impl BetaFits {
                 a_final_se: fits.iter().map(|f| f.a_final_se).collect(),
                 rms_log_residual: fits.iter().map(|f| f.data.rms_log_residual).collect(),
                 at_bound: fits.iter().map(|f| f.at_bound.clone()).collect(),
+                tau_eff: fits
+                    .iter()
+                    .zip(&n_end)
+                    .map(|(f, &n)| tau_eff(f.tau_c, f.rate, n))
+                    .collect(),
                 rate: None,
             })
         };
@@ -216,6 +248,7 @@ impl BetaFits {
                 "joint fit (simulated N(t) per beta, one rate constant)",
                 &beta,
                 &fit,
+                &n_end,
             ))
         })();
         let paper = (|| -> Result<AcrossBeta, String> {
@@ -242,10 +275,15 @@ impl BetaFits {
             paper_curves = (0..series.len())
                 .map(|i| joint_curve(&fit, i, &means[i].t, &forcing))
                 .collect();
+            let n_eq3: Vec<f64> = means
+                .iter()
+                .map(|m| crate::analysis::k_fit::n_theory(m.t[m.t.len() - 1], k, n0))
+                .collect();
             Ok(AcrossBeta::of_joint(
                 "the paper's: Eq. 3's N(t) and one K fixed, tau_c varied per beta",
                 &beta,
                 &fit,
+                &n_eq3,
             ))
         })();
         BetaFits {

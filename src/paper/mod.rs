@@ -85,6 +85,8 @@ pub struct PaperOptions {
     pub overrides: Overrides,
     /// Worker threads (0: one per core).
     pub threads: usize,
+    /// Remove `out/runs/` first: run every ensemble again.
+    pub fresh: bool,
 }
 
 /// What [`run_paper`] tells its caller as it goes.
@@ -200,6 +202,10 @@ pub fn run_paper(
         error,
     })?;
     let _lock = FolderLock::acquire(&opts.out)?;
+    let runs = opts.out.join("runs");
+    if opts.fresh && runs.exists() {
+        std::fs::remove_dir_all(&runs).map_err(|error| PaperError::Write { path: runs, error })?;
+    }
     let total = plan.ensembles.len();
     let mut ensembles = Vec::with_capacity(total);
     let advance = |dt: f64| on_event(Event::Advance(dt));

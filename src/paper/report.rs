@@ -17,6 +17,7 @@ use super::claims::{ALPHA, BOOTSTRAP, Claim, D_MIN_CLUSTERS, MIN_AGGREGATES, STE
 use super::fits::AcrossBeta;
 use super::{Analysis, PaperError};
 use crate::analysis::report::FitReport;
+use crate::observe::series::Column;
 
 /// `summary.json`.
 #[derive(Serialize)]
@@ -127,14 +128,14 @@ pub fn write(
     let _ = writeln!(w, "## What ran\n");
     let _ = writeln!(
         w,
-        "| ensemble | engine | L | N0 | ρ | β | n_c | deposition | t_max | replicas | seed | wall s (threads) |"
+        "| ensemble | engine | L | N0 | ρ | β | n_c | deposition | t_max | replicas | seed | wall s (threads) | made by commit |"
     );
-    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for e in &a.ensembles {
         let p = &e.spec.params;
         let _ = writeln!(
             w,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} ({}){} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} ({}){} | {} |",
             e.spec.name,
             e.spec.engine,
             p.l,
@@ -148,7 +149,10 @@ pub fn write(
             p.seed,
             e.timing.wall_seconds,
             e.timing.threads,
-            if e.reused { ", read back" } else { "" }
+            if e.reused { ", read back" } else { "" },
+            e.made_by
+                .as_deref()
+                .map_or("unknown", |c| &c[..c.len().min(7)])
         );
     }
     let reused = a.ensembles.iter().filter(|e| e.reused).count();
@@ -156,7 +160,7 @@ pub fn write(
         w,
         "\nSimulation wall time, summed over the ensembles as they were made: **{simulation_seconds:.0} s**. \
          This run: {wall_seconds:.0} s ({reused} of {} ensembles read back from `runs/`). \
-         An interrupted run resumes at the first unfinished ensemble (`cellagg paper --out DIR` again).\n",
+         An interrupted run resumes at the first unfinished ensemble (`cellagg paper --out DIR` again); `--fresh` runs every ensemble again (after a change of an engine).\n",
         a.ensembles.len()
     );
 
@@ -181,7 +185,8 @@ pub fn write(
     }
 
     write_fits(w, a);
-    write_dimension(w, claims);
+    write_long_times(w, a);
+    write_dimension(w, a, claims);
     write_deposition(w, claims);
     if let Some(claim) = find(claims, "3-5b-engines") {
         let _ = writeln!(w, "## Both engines\n");
@@ -213,7 +218,7 @@ pub fn write(
     }
     let _ = writeln!(
         w,
-        "- Criteria: significance level {ALPHA} (one-sided for stated directions); aggregate means used where the replicas hold ≥ {MIN_AGGREGATES} aggregates on average; \
+        "- Criteria: significance level {ALPHA} (one-sided for stated directions); aggregate means used where the replicas hold ≥ {MIN_AGGREGATES} aggregates together; \
          peak times from a running mean over 5 samples, ordered in ≥ 99 % of {BOOTSTRAP} bootstrap resamples; steady: change < {}% over the last decade; \
          D_ens points from replicas whose fit used ≥ {D_MIN_CLUSTERS} clusters, in at least half the replicas.",
         STEADY * 100.0
@@ -295,20 +300,21 @@ fn write_fits(w: &mut String, a: &Analysis) {
     );
     let _ = writeln!(
         w,
-        "| method | β | tau_c (sweeps) | A_final (sites) | rms ln A | at bound |"
+        "| method | β | tau_c (sweeps) | A_final (sites) | late relaxation time tau_eff (sweeps) | rms ln A | at bound |"
     );
-    let _ = writeln!(w, "|---|---|---|---|---|---|");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|");
     for m in &a.beta.methods {
         match m {
             Ok(m) => {
                 for i in 0..m.beta.len() {
                     let _ = writeln!(
                         w,
-                        "| {} | {} | {} | {} | {:.3} | {} |",
+                        "| {} | {} | {} | {} | {:.0} | {:.3} | {} |",
                         cell(&m.method),
                         m.beta[i],
                         pm(m.tau_c[i], m.tau_c_se[i]),
                         pm(m.a_final[i], m.a_final_se[i]),
+                        m.tau_eff[i],
                         m.rms_log_residual[i],
                         if m.at_bound[i].is_empty() {
                             "–".to_owned()
@@ -319,19 +325,28 @@ fn write_fits(w: &mut String, a: &Analysis) {
                 }
             }
             Err(e) => {
-                let _ = writeln!(w, "| failed: {} | | | | | |", cell(e));
+                let _ = writeln!(w, "| failed: {} | | | | | | |", cell(e));
             }
         }
     }
     let _ = writeln!(
         w,
-        "\n| method | shared rate constant | d ln tau_c / d ln β | χ²/dof |"
+        "\n| method | shared rate constant | d ln tau_c / d ln β | χ²/dof | d ln tau_eff / d ln β |"
     );
-    let _ = writeln!(w, "|---|---|---|---|");
+    let _ = writeln!(w, "|---|---|---|---|---|");
     for m in a.beta.methods.iter().flatten() {
         let rate = m.rate.map_or("– (one per β)".to_owned(), |(r, s)| {
-            format!("{r:.3e} ± {s:.1e}")
+            if s.is_nan() {
+                format!("{r:.3e} (fixed: K)")
+            } else {
+                format!("{r:.3e} ± {s:.1e}")
+            }
         });
+        // Equal weights: the covariance of tau_c and the rate is not
+        // propagated, so tau_eff has no error.
+        let weights: Vec<f64> = m.tau_eff.iter().map(|t| 0.1 * t).collect();
+        let eff = crate::analysis::joint::log_slope(&m.beta, &m.tau_eff, &weights)
+            .map_or("–".to_owned(), |s| format!("{:.3}", s.slope));
         let slope = m.slope.as_ref().map_or("–".to_owned(), |s| {
             let se = if s.slope_se_scaled.is_finite() {
                 s.slope_se_scaled
@@ -343,11 +358,17 @@ fn write_fits(w: &mut String, a: &Analysis) {
         let chi = m.slope.as_ref().map_or("–".to_owned(), |s| {
             format!("{:.1}", s.chi2 / s.dof.max(1) as f64)
         });
-        let _ = writeln!(w, "| {} | {rate} | {slope} | {chi} |", cell(&m.method));
+        let _ = writeln!(
+            w,
+            "| {} | {rate} | {slope} | {chi} | {eff} |",
+            cell(&m.method)
+        );
     }
     let _ = writeln!(
         w,
-        "\nA_final is Eq. 4's parameter; with the simulated N(t), which levels off at N∞, the model's long-time area is A_final / (1 − κ N∞ tau_c), not A_final itself.\n"
+        "\nA_final is Eq. 4's parameter. With the simulated N(t), which levels off at N∞, the growth term κ N∞ A never ends: the model's long-time area is \
+         A_final / (1 − κ N∞ tau_c) and its late relaxation time tau_eff = tau_c / (1 − κ N∞ tau_c), so tau_c alone is not the compaction time of that model. \
+         The slope of ln tau_eff is fitted with equal weights and given without an error (the covariance of tau_c and κ is not propagated).\n"
     );
     let _ = writeln!(w, "### Eq. 4 per ensemble (A_P)\n");
     let _ = writeln!(
@@ -387,16 +408,116 @@ fn write_fits(w: &mut String, a: &Analysis) {
     }
 }
 
-fn write_dimension(w: &mut String, claims: &[Claim]) {
+/// The long compaction runs decade by decade: N, aggregates, their mean
+/// size and A_P.
+fn write_long_times(w: &mut String, a: &Analysis) {
+    let _ = writeln!(w, "## Long-time compaction\n");
+    let _ = writeln!(
+        w,
+        "| ensemble | t | N | aggregates | mean aggregate size | A_P |"
+    );
+    let _ = writeln!(w, "|---|---|---|---|---|---|");
+    let mut notes = Vec::new();
+    for name in ["beta-0.05", "beta-0.005", "beta-0.0005"] {
+        let e = a.ensemble(name);
+        let end = e.t().last().copied().unwrap_or(f64::NAN);
+        let mut t = 1000.0;
+        let mut times = Vec::new();
+        while t < end {
+            times.push(t);
+            t *= 10.0;
+        }
+        times.push(end);
+        let at = |c: Column, t: f64| {
+            let s = crate::validate::stats::Summary::of(&e.at(c, t)).ok();
+            s.map_or("n/a".to_owned(), |s| pm(s.mean, s.se))
+        };
+        for &t in &times {
+            let _ = writeln!(
+                w,
+                "| {name} | {t} | {} | {} | {} | {} |",
+                at(Column::Clusters, t),
+                at(Column::Aggregates, t),
+                at(Column::Size, t),
+                at(Column::AreaPerimeter, t)
+            );
+        }
+        let mean = |t: f64| {
+            let v = e.at(Column::Aggregates, t);
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        let drop = 1.0 - mean(end) / mean(end / 10.0);
+        notes.push((
+            format!("β = {}: {:.1} %", e.spec.params.beta, 100.0 * drop),
+            e.spec.params.beta,
+            drop,
+        ));
+    }
+    let fastest = notes
+        .iter()
+        .fold(None, |acc: Option<&(String, f64, f64)>, n| match acc {
+            Some(a) if a.2 >= n.2 => Some(a),
+            _ => Some(n),
+        });
+    let _ = writeln!(
+        w,
+        "\nAggregates never translate (n ≥ n_c), but the cells of two neighbouring aggregates roll and can come into contact, and then they merge. \
+         Over the last decade of each run the number of aggregates fell by {}: the \"steady state\" keeps coarsening slowly, fastest at β = {}.\n",
+        notes
+            .iter()
+            .map(|n| n.0.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        fastest.map_or(f64::NAN, |n| n.1)
+    );
+}
+
+fn write_dimension(w: &mut String, a: &Analysis, claims: &[Claim]) {
     let _ = writeln!(w, "\n## The fractal dimension\n");
     let _ = writeln!(
         w,
-        "D_ens at one time is the slope 1/D of ln Rg against ln n across the clusters of that time (n ≥ n_min = n_c). \
-         Small aggregates compact first while large ones, made by recent merges, are still branched; across both, Rg grows faster with n than \
-         in either, so the slope falls (D_ens dips) until the large ones compact too. The dip measures differential compaction, not a shape. \
-         `figures/fig-dimension-bands.png` shows D within narrow size bands (all replicas pooled), and the mean Rg against n at three times, \
-         where the small clusters follow the compact slope 1/2 long before the large ones.\n"
+        "D_ens at one time is the slope 1/D of ln Rg against ln n across the clusters of that time (n ≥ n_min = n_c): a property of the population, \
+         not of one cluster. Clusters of one size differ in age and in how far they have compacted, and the larger ones are on the whole the more recently merged \
+         and the more branched, so across the population Rg grows faster with n than within any one cluster; the slope then falls below what any shape gives \
+         (a connected cluster in the plane has D ≥ 1, and the narrow size bands below reach D < 1). D_ens dips while the population is most mixed and rises \
+         as the large aggregates compact too. The mean mass-radius dimension D_mr, a property of each aggregate, is given beside it. \
+         `figures/fig-dimension-bands.png` shows D within narrow size bands (all replicas pooled) and the mean Rg against n at three times.\n"
     );
+    for name in ["beta-0.05", "beta-0.005", "beta-0.0005"] {
+        let e = a.ensemble(name);
+        let curve = super::claims::d_ens_curve(e, D_MIN_CLUSTERS);
+        let Some(&(t_min, d_min, se)) = curve.iter().min_by(|x, y| x.1.total_cmp(&y.1)) else {
+            continue;
+        };
+        let Some(bands) = a.bands.get(name) else {
+            continue;
+        };
+        let near = |c: &super::dimension::BandCurve| {
+            c.iter()
+                .min_by(|x, y| {
+                    (x.0.ln() - t_min.ln())
+                        .abs()
+                        .total_cmp(&(y.0.ln() - t_min.ln()).abs())
+                })
+                .copied()
+        };
+        let parts: Vec<String> = bands
+            .iter()
+            .filter_map(|(label, c)| {
+                near(c).map(|(t, d, s)| format!("{label}: {} (t = {t})", pm(d, s)))
+            })
+            .collect();
+        let dmr = crate::validate::stats::Summary::of(&e.at(Column::DMr, t_min))
+            .map_or("n/a".to_owned(), |s| pm(s.mean, s.se));
+        let _ = writeln!(
+            w,
+            "- β = {}: D_ens is lowest at t = {t_min}, {}; mean D_mr then {dmr}; D by size band near that time: {}.",
+            e.spec.params.beta,
+            pm(d_min, se),
+            parts.join("; ")
+        );
+    }
+    let _ = writeln!(w);
     let (hold, fail): (Vec<&Claim>, Vec<&Claim>) = claims
         .iter()
         .filter(|c| c.id.starts_with("7-"))

@@ -1,7 +1,10 @@
 //! The ensembles of the plan, run or read back ([`Ensemble::obtain`]): a
 //! finished ensemble whose folder matches its spec is read, not run again,
 //! so an interrupted `cellagg paper` resumes at the first ensemble it had
-//! not finished, and a second run only redraws and rechecks.
+//! not finished, and a second run only redraws and rechecks. The match is on
+//! what was run (parameters, engine, replicas, samples), not on the code
+//! that ran it: after a change of an engine, start afresh (`--fresh`); the
+//! report names the commit that made each ensemble.
 //!
 //! The folder of an ensemble, `DIR/runs/<name>/`:
 //! - `ensemble.json`, `ensemble.csv` and `replicas/replica-<k>/timeseries.csv`
@@ -116,6 +119,8 @@ pub struct Ensemble {
     pub snapshots: Vec<(u64, Vec<SnapshotCell>)>,
     /// How long it took.
     pub timing: Timing,
+    /// The git commit of the binary that made it, when known.
+    pub made_by: Option<String>,
     /// Whether it was read from its folder rather than run now.
     pub reused: bool,
 }
@@ -224,6 +229,7 @@ impl Ensemble {
                 .map(|r| r.snapshots)
                 .unwrap_or_default(),
             timing,
+            made_by: crate::git_commit().map(str::to_owned),
             reused: false,
         })
     }
@@ -367,6 +373,10 @@ impl Ensemble {
                 wall_seconds: f64::NAN,
                 threads: 0,
             });
+        let made_by = std::fs::read_to_string(dir.join("ensemble.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<EnsembleInfo>(&t).ok())
+            .and_then(|i| i.git_commit);
         Ok(Ensemble {
             spec: spec.clone(),
             dir: dir.to_path_buf(),
@@ -374,6 +384,7 @@ impl Ensemble {
             shapes,
             snapshots,
             timing,
+            made_by,
             reused: true,
         })
     }

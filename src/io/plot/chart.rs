@@ -153,7 +153,7 @@ pub struct Figure {
     pub stem: String,
     /// Title over the whole figure.
     pub title: Option<String>,
-    /// Lines of notes under the panels.
+    /// Notes under the panels (each wrapped to the figure's width).
     pub notes: Vec<String>,
     /// The panels, row by row.
     pub panels: Vec<Panel>,
@@ -174,16 +174,42 @@ const LEGEND_ROW: i32 = 21;
 const LEGEND_SAMPLE: i32 = 28;
 
 impl Figure {
+    /// The notes broken into lines that fit the figure's width (at word
+    /// boundaries, by the embedded font's measure).
+    fn note_lines(&self) -> Vec<String> {
+        crate::io::style::ensure_font();
+        let width = self.panel_size.0 * self.columns.max(1) as u32;
+        let font = (FONT, NOTE_FONT).into_font();
+        let fits = |s: &str| font.box_size(s).map_or(true, |(w, _)| w + 24 <= width);
+        let mut lines = Vec::new();
+        for note in &self.notes {
+            let mut line = String::new();
+            for word in note.split(' ') {
+                let candidate = if line.is_empty() {
+                    word.to_owned()
+                } else {
+                    format!("{line} {word}")
+                };
+                if fits(&candidate) || line.is_empty() {
+                    line = candidate;
+                } else {
+                    lines.push(std::mem::replace(&mut line, word.to_owned()));
+                }
+            }
+            if !line.is_empty() {
+                lines.push(line);
+            }
+        }
+        lines
+    }
+
     /// Width and height in pixels.
     pub fn size(&self) -> (u32, u32) {
         let columns = self.columns.max(1);
         let rows = self.panels.len().div_ceil(columns).max(1);
         let title = if self.title.is_some() { 40 } else { 0 };
-        let notes = if self.notes.is_empty() {
-            0
-        } else {
-            12 + 19 * self.notes.len() as u32
-        };
+        let lines = self.note_lines().len() as u32;
+        let notes = if lines == 0 { 0 } else { 12 + 19 * lines };
         (
             self.panel_size.0 * columns as u32,
             title + self.panel_size.1 * rows as u32 + notes,
@@ -222,7 +248,7 @@ fn draw_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figur
     }
     let rows = figure.panels.len().div_ceil(columns).max(1) as u32;
     let notes_top = top + rows * ph + 8;
-    for (k, note) in figure.notes.iter().enumerate() {
+    for (k, note) in figure.note_lines().iter().enumerate() {
         root.draw(&Text::new(
             note.clone(),
             (12, (notes_top + 19 * k as u32) as i32),
@@ -282,15 +308,15 @@ fn font_px(size: u32, scale: f64) -> u32 {
     ((f64::from(size) * scale).round() as u32).max(8)
 }
 
-/// Contiguous runs of points in axis coordinates (a point without a
-/// coordinate ends a run).
-fn runs(points: &[(f64, f64)], x: &Axis, y: &Axis) -> Vec<Vec<(f64, f64)>> {
+/// Splits items into contiguous runs of the `Some` values (a `None` ends a
+/// run).
+fn contiguous<T>(items: impl Iterator<Item = Option<T>>) -> Vec<Vec<T>> {
     let mut out = Vec::new();
     let mut current = Vec::new();
-    for &(px, py) in points {
-        match (x.coord(px), y.coord(py)) {
-            (Some(cx), Some(cy)) => current.push((cx, cy)),
-            _ => {
+    for item in items {
+        match item {
+            Some(v) => current.push(v),
+            None => {
                 if !current.is_empty() {
                     out.push(std::mem::take(&mut current));
                 }
@@ -303,28 +329,21 @@ fn runs(points: &[(f64, f64)], x: &Axis, y: &Axis) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
+/// Contiguous runs of points in axis coordinates (a point without a
+/// coordinate ends a run).
+fn runs(points: &[(f64, f64)], x: &Axis, y: &Axis) -> Vec<Vec<(f64, f64)>> {
+    contiguous(points.iter().map(|&(px, py)| x.coord(px).zip(y.coord(py))))
+}
+
 /// Contiguous runs of band points `(x, lo, hi)` in axis coordinates, the
 /// bounds clamped into the axis (a lower bound a log axis cannot show sits
 /// on the axis).
 fn band_runs(band: &[(f64, f64, f64)], x: &Axis, y: &Axis) -> Vec<Vec<(f64, f64, f64)>> {
-    let mut out = Vec::new();
-    let mut current = Vec::new();
-    for &(bx, lo, hi) in band {
-        match x.coord(bx) {
-            Some(cx) if lo.is_finite() && hi.is_finite() => {
-                current.push((cx, y.clamped(lo), y.clamped(hi)));
-            }
-            _ => {
-                if !current.is_empty() {
-                    out.push(std::mem::take(&mut current));
-                }
-            }
-        }
-    }
-    if !current.is_empty() {
-        out.push(current);
-    }
-    out
+    contiguous(band.iter().map(|&(bx, lo, hi)| {
+        x.coord(bx)
+            .filter(|_| lo.is_finite() && hi.is_finite())
+            .map(|cx| (cx, y.clamped(lo), y.clamped(hi)))
+    }))
 }
 
 type Coords = Cartesian2d<Ticked, Ticked>;
