@@ -823,9 +823,18 @@ fn engines_figure(a: &Analysis) -> Figure {
                 1.0,
             ));
         }
-        let list = [a.ensemble("beta-0.05"), a.ensemble("sweep-beta-0.05")];
-        let mut sub = subtitle(&list);
-        sub[0] = sub[0].replace(", kmc engine", "");
+        let list = ensembles(
+            a,
+            &[
+                "beta-0.0005",
+                "beta-0.005",
+                "beta-0.05",
+                "sweep-beta-0.0005",
+                "sweep-beta-0.005",
+                "sweep-beta-0.05",
+            ],
+        );
+        let sub = subtitle(&list);
         panels.push(panel(
             (b'a' + i as u8) as char,
             title,
