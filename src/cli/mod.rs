@@ -4,6 +4,7 @@
 mod compare;
 mod ensemble;
 mod fit;
+mod paper;
 mod plot;
 mod progress;
 mod records;
@@ -44,6 +45,9 @@ enum Command {
     /// Parameter scans: run a grid of ensembles here, as shards or as a
     /// Slurm array, and merge them into one table.
     Scan(scan::ScanArgs),
+    /// Reproduce the paper: every figure, the fits and a report that checks
+    /// each claim.
+    Paper(paper::PaperArgs),
 }
 
 /// An error caused by the user's input (exit code 2).
@@ -62,5 +66,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plot(args) => plot::run(args),
         Command::Snapshot(args) => snapshot::run(args),
         Command::Scan(args) => scan::run(args),
+        Command::Paper(args) => paper::run(args),
     }
 }
