@@ -68,9 +68,7 @@ fn late_phase_action(c: &mut Criterion) {
             |(mut state, mut rng)| {
                 for _ in 0..BATCH {
                     let alive = state.clusters.alive();
-                    let id = *alive
-                        .get_index(rng.random_range(0..alive.len()))
-                        .expect("in range");
+                    let id = alive[rng.random_range(0..alive.len())];
                     let decision = physics.decide_sweep(state.clusters.size(id), &mut rng);
                     black_box(perform(&mut state, &physics, id, None, decision, &mut rng));
                 }

@@ -4,9 +4,10 @@
 //! total weight, then a member uniformly.
 //!
 //! Layout: the classes sit in a `Vec` with swap-remove semantics (an
-//! insertion-ordered map), found by key through `class_of_key`; each class's
-//! members sit in a `Vec`, each id's position in `slot`. Insert, remove and
-//! lookup are plain array accesses, no hashing. A pick is a linear pass over
+//! insertion-ordered map), found by key through `class_of_key` (a hash map:
+//! memory by the number of classes, not by the largest key; it is consulted
+//! only when an item changes class); each class's members sit in a `Vec`,
+//! each id's position in `slot`, each id's key in `filed` (4 bytes each). A pick is a linear pass over
 //! the non-empty classes, O(number of distinct keys), which stays small for
 //! cluster sizes (at most about sqrt(2 n0)), then one uniform draw.
 //!
@@ -20,6 +21,7 @@ use super::SimRng;
 use super::select::Selection;
 use crate::model::state::InvariantError;
 use rand::RngExt;
+use rustc_hash::FxHashMap;
 
 /// One class: every item filed under key `key`.
 #[derive(Clone, Debug)]
@@ -47,17 +49,14 @@ impl Class {
     }
 }
 
-/// Marker for "no class" in `SizeClasses::class_of_key`.
-const NO_CLASS: u32 = u32::MAX;
-
 /// Items grouped into classes of equal weight (see the module docs).
 #[derive(Clone, Debug, Default)]
 pub struct SizeClasses {
     classes: Vec<Class>,
     /// Index into `classes` of the class of each key, or [`NO_CLASS`].
-    class_of_key: Vec<u32>,
+    class_of_key: FxHashMap<u32, u32>,
     /// Key under which each id is filed (0 = not filed).
-    filed: Vec<usize>,
+    filed: Vec<u32>,
     /// Position of each filed id in its class's `members`.
     slot: Vec<u32>,
     /// Sum over classes, in class order, of weight * members.
@@ -113,7 +112,7 @@ impl SizeClasses {
     /// The key under which `id` is filed, if any.
     pub fn key_of(&self, id: u32) -> Option<usize> {
         match self.filed.get(id as usize) {
-            Some(&k) if k != 0 => Some(k),
+            Some(&k) if k != 0 => Some(k as usize),
             _ => None,
         }
     }
@@ -131,7 +130,7 @@ impl SizeClasses {
         if old == 0 {
             return;
         }
-        let c = self.class_of_key[old] as usize;
+        let c = self.class_of_key[&old] as usize;
         let members = &mut self.classes[c].members;
         let at = self.slot[id as usize] as usize;
         members.swap_remove(at);
@@ -140,9 +139,9 @@ impl SizeClasses {
         }
         if members.is_empty() {
             self.classes.swap_remove(c);
-            self.class_of_key[old] = NO_CLASS;
+            self.class_of_key.remove(&old);
             if let Some(moved) = self.classes.get(c) {
-                self.class_of_key[moved.key] = c as u32;
+                self.class_of_key.insert(moved.key as u32, c as u32);
             }
         }
         self.filed[id as usize] = 0;
@@ -181,7 +180,7 @@ impl SizeClasses {
                     weight: w.to_string(),
                 });
             }
-            if sel.class_of_key[key] != NO_CLASS {
+            if sel.class_of_key.contains_key(&(key as u32)) {
                 return Err(PartsError::Duplicate(key));
             }
             for (i, &id) in members.iter().enumerate() {
@@ -191,10 +190,11 @@ impl SizeClasses {
                 if sel.filed[id as usize] != 0 {
                     return Err(PartsError::Twice(id));
                 }
-                sel.filed[id as usize] = key;
+                sel.filed[id as usize] = key as u32;
                 sel.slot[id as usize] = i as u32;
             }
-            sel.class_of_key[key] = sel.classes.len() as u32;
+            sel.class_of_key
+                .insert(key as u32, sel.classes.len() as u32);
             sel.classes.push(Class {
                 key,
                 weight: w,
@@ -207,10 +207,10 @@ impl SizeClasses {
 }
 
 impl Selection for SizeClasses {
-    fn with_capacity(ids: usize, keys: usize) -> SizeClasses {
+    fn with_capacity(ids: usize, _keys: usize) -> SizeClasses {
         SizeClasses {
             classes: Vec::new(),
-            class_of_key: vec![NO_CLASS; keys + 1],
+            class_of_key: FxHashMap::default(),
             filed: vec![0; ids],
             slot: vec![0; ids],
             total: 0.0,
@@ -219,15 +219,14 @@ impl Selection for SizeClasses {
 
     fn update(&mut self, id: u32, key: usize, weight: f64) {
         let filed = weight > 0.0 && key != 0;
-        if filed && self.filed[id as usize] == key {
+        if filed && self.filed[id as usize] as usize == key {
             return;
         }
         self.remove(id);
         if filed {
-            let mut c = self.class_of_key[key] as usize;
-            if c == NO_CLASS as usize {
-                c = self.classes.len();
-                self.class_of_key[key] = c as u32;
+            let next = self.classes.len() as u32;
+            let c = *self.class_of_key.entry(key as u32).or_insert(next) as usize;
+            if c == next as usize {
                 self.classes.push(Class {
                     key,
                     weight,
@@ -238,7 +237,7 @@ impl Selection for SizeClasses {
             let members = &mut self.classes[c].members;
             self.slot[id as usize] = members.len() as u32;
             members.push(id);
-            self.filed[id as usize] = key;
+            self.filed[id as usize] = key as u32;
         }
         self.total = self.fresh_total();
     }
@@ -279,7 +278,7 @@ impl Selection for SizeClasses {
         let fail = |m: String| Err(InvariantError(m));
         let mut members = 0;
         for (c, class) in self.classes.iter().enumerate() {
-            if self.class_of_key.get(class.key) != Some(&(c as u32)) {
+            if self.class_of_key.get(&(class.key as u32)) != Some(&(c as u32)) {
                 return fail(format!(
                     "class {c} of key {} not found by its key",
                     class.key
@@ -289,7 +288,9 @@ impl Selection for SizeClasses {
                 return fail(format!("class of key {} is empty", class.key));
             }
             for (i, &id) in class.members.iter().enumerate() {
-                if self.filed[id as usize] != class.key || self.slot[id as usize] != i as u32 {
+                if self.filed[id as usize] as usize != class.key
+                    || self.slot[id as usize] != i as u32
+                {
                     return fail(format!(
                         "item {id} at position {i} of class {}: filed {} at slot {}",
                         class.key, self.filed[id as usize], self.slot[id as usize]

@@ -106,9 +106,7 @@ impl<P: Physics> Sweep<P> {
         while self.time < until {
             let alive = state.clusters.alive();
             let n_clusters = alive.len();
-            let id = *alive
-                .get_index(rng.random_range(0..n_clusters))
-                .expect("index in range");
+            let id = alive[rng.random_range(0..n_clusters)];
             let decision = self.physics.decide_sweep(state.clusters.size(id), rng);
             let action = perform(state, &self.physics, id, None, decision, rng);
             self.time = snap(self.time + attempt_duration(n_clusters));

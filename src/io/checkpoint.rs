@@ -53,15 +53,15 @@
 use crate::engine::kmc::{EngineParts, Kmc, KmcAttempts, RestoreError};
 use crate::engine::sweep::Sweep;
 use crate::engine::{AnyEngine, Engine, EngineKind, SimRng, Simulation};
-use crate::io::files::write_atomic;
-use crate::model::clusters::{Clusters, ClustersParts};
+use crate::io::files::write_atomic_with;
+use crate::model::clusters::{Clusters, ClustersParts, ClustersView};
 use crate::model::energy::EnergyField;
 use crate::model::lattice::Lattice;
 use crate::model::params::Params;
 use crate::model::state::{Counters, State};
 use crate::observe::schedule::{SampleSpec, check_schedule};
 use serde::{Deserialize, Serialize};
-use std::io;
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 /// First word of the header line of every cellagg data file.
@@ -189,9 +189,12 @@ pub enum EngineCheckpoint {
 }
 
 /// Everything needed to continue a run exactly (see the module docs).
+/// `C` is how the clusters are held: owned parts (read from a file, or
+/// [`Checkpoint::capture`]d), or a borrowed view of a running simulation
+/// ([`Checkpoint::view`], written without copying them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Checkpoint {
+pub struct Checkpoint<C = ClustersParts> {
     /// Crate version that wrote the file (information only).
     pub written_by: String,
     /// Bits of the simulated time in sweeps (`f64::to_bits`).
@@ -203,7 +206,7 @@ pub struct Checkpoint {
     /// The random stream.
     pub rng: SimRng,
     /// Cells and clusters, orders included.
-    pub clusters: ClustersParts,
+    pub clusters: C,
     /// Engine and its state.
     pub engine: EngineCheckpoint,
     /// The run's sample times.
@@ -212,14 +215,15 @@ pub struct Checkpoint {
     pub checkpoint_every: Option<u64>,
 }
 
-impl Checkpoint {
-    /// Captures `sim` (at a safe point: between sweeps or events), with the
-    /// run settings a resume continues with.
-    pub fn capture(
-        sim: &Simulation,
+impl<'a> Checkpoint<ClustersView<'a>> {
+    /// A view of `sim` (at a safe point: between sweeps or events) with the
+    /// run settings a resume continues with, for writing: the clusters are
+    /// borrowed, not copied.
+    pub fn view(
+        sim: &'a Simulation,
         samples: SampleSpec,
         checkpoint_every: Option<u64>,
-    ) -> Checkpoint {
+    ) -> Checkpoint<ClustersView<'a>> {
         let engine = match &sim.engine {
             AnyEngine::Sweep(_) => EngineCheckpoint::Sweep,
             AnyEngine::Kmc(k) => {
@@ -241,7 +245,76 @@ impl Checkpoint {
             params: sim.state.params.clone(),
             counters: sim.state.counters,
             rng: sim.rng.clone(),
-            clusters: sim.state.clusters.to_parts(),
+            clusters: sim.state.clusters.view(),
+            engine,
+            samples,
+            checkpoint_every,
+        }
+    }
+}
+
+impl<C: Serialize> Checkpoint<C> {
+    /// The file's bytes: header line and payload.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.encode_to(&mut out)
+            .expect("writing to memory does not fail");
+        out
+    }
+
+    /// Writes the file's bytes to `out` with O(1) memory beyond `self`: a
+    /// first pass serialises the payload into a digest (length and CRC, for
+    /// the header), a second streams it after the header. Both passes give
+    /// the same bytes (serialisation is a pure function of `self`).
+    pub fn encode_to(&self, out: &mut dyn Write) -> io::Result<()> {
+        let mut digest = Digest::default();
+        serde_json::to_writer(&mut digest, self).map_err(io::Error::other)?;
+        let crc = digest.crc.finalize();
+        writeln!(
+            out,
+            "{MAGIC} kind={KIND} version={FORMAT_VERSION} bytes={} crc32={crc:08x}",
+            digest.bytes
+        )?;
+        serde_json::to_writer(out, self).map_err(io::Error::other)
+    }
+
+    /// Writes the checkpoint file at `path` atomically (streamed).
+    pub fn write(&self, path: &Path) -> Result<(), CheckpointError> {
+        write_atomic_with(path, |out| self.encode_to(out)).map_err(|source| {
+            CheckpointError::Write {
+                path: path.display().to_string(),
+                source,
+            }
+        })
+    }
+}
+
+impl Checkpoint {
+    /// [`Checkpoint::view`] with the clusters copied into owned parts (to
+    /// inspect, edit or compare a checkpoint).
+    pub fn capture(
+        sim: &Simulation,
+        samples: SampleSpec,
+        checkpoint_every: Option<u64>,
+    ) -> Checkpoint {
+        let Checkpoint {
+            written_by,
+            time_bits,
+            params,
+            counters,
+            rng,
+            clusters,
+            engine,
+            samples,
+            checkpoint_every,
+        } = Checkpoint::view(sim, samples, checkpoint_every);
+        Checkpoint {
+            written_by,
+            time_bits,
+            params,
+            counters,
+            rng,
+            clusters: clusters.to_parts(),
             engine,
             samples,
             checkpoint_every,
@@ -360,19 +433,6 @@ impl Checkpoint {
         check_counters(&self.counters, self.params.n0).map_err(CheckpointError::Inconsistent)
     }
 
-    /// The file's bytes: header line and payload.
-    pub fn encode(&self) -> Vec<u8> {
-        let payload = serde_json::to_vec(self).expect("checkpoint data is plain JSON");
-        let crc = crc32fast::hash(&payload);
-        let mut out = format!(
-            "{MAGIC} kind={KIND} version={FORMAT_VERSION} bytes={} crc32={crc:08x}\n",
-            payload.len()
-        )
-        .into_bytes();
-        out.extend_from_slice(&payload);
-        out
-    }
-
     /// Reads a whole file: header checks, checksum, payload.
     pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         let (version, payload) = check_envelope(bytes)?;
@@ -421,14 +481,6 @@ impl Checkpoint {
         serde_json::from_slice(payload).map_err(|e| CheckpointError::Payload(e.to_string()))
     }
 
-    /// Writes the checkpoint to `path` atomically.
-    pub fn write(&self, path: &Path) -> Result<(), CheckpointError> {
-        write_atomic(path, &self.encode()).map_err(|source| CheckpointError::Write {
-            path: path.display().to_string(),
-            source,
-        })
-    }
-
     /// Reads and decodes the checkpoint at `path` (not yet restored).
     pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         let bytes = std::fs::read(path).map_err(|source| CheckpointError::Read {
@@ -436,6 +488,25 @@ impl Checkpoint {
             source,
         })?;
         Checkpoint::decode(&bytes)
+    }
+}
+
+/// A writer that keeps only the length and CRC-32 of what passes through.
+#[derive(Default)]
+struct Digest {
+    crc: crc32fast::Hasher,
+    bytes: u64,
+}
+
+impl Write for Digest {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.crc.update(buf);
+        self.bytes += buf.len() as u64;
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
     }
 }
 
@@ -583,6 +654,28 @@ mod tests {
                 Checkpoint::capture(&original, SampleSpec::Lin(5), None),
                 Checkpoint::capture(&restored, SampleSpec::Lin(5), None),
                 "{kind}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_view_writes_the_bytes_of_a_capture() {
+        for kind in [EngineKind::Kmc, EngineKind::KmcAttempts, EngineKind::Sweep] {
+            let sim = small(kind);
+            let (spec, every) = (SampleSpec::Lin(5), Some(10));
+            let viewed = Checkpoint::view(&sim, spec, every).encode();
+            assert_eq!(
+                viewed,
+                Checkpoint::capture(&sim, spec, every).encode(),
+                "{kind}"
+            );
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("c.ckpt");
+            Checkpoint::view(&sim, spec, every).write(&path).unwrap();
+            assert_eq!(
+                std::fs::read(&path).unwrap(),
+                viewed,
+                "{kind}: streamed file"
             );
         }
     }

@@ -1,4 +1,5 @@
-//! Whole-file writes that never leave half a file behind.
+//! Whole-file writes that never leave half a file behind, from a byte slice
+//! or streamed from a writer callback.
 
 use std::io::{self, Write};
 use std::path::Path;
@@ -7,6 +8,15 @@ use std::path::Path;
 /// folder, synced to disk, then renamed over `path` (tempfile's `persist`).
 /// A killed process leaves either the old file or the new one.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    write_atomic_with(path, |w| w.write_all(contents))
+}
+
+/// [`write_atomic`] of what `fill` writes, streamed through a buffer (no
+/// copy of the whole contents in memory).
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> io::Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -26,7 +36,11 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
     let mut tmp = builder.tempfile_in(dir)?;
-    tmp.write_all(contents)?;
+    {
+        let mut out = io::BufWriter::with_capacity(1 << 16, tmp.as_file_mut());
+        fill(&mut out)?;
+        out.flush()?;
+    }
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())

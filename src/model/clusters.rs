@@ -5,7 +5,9 @@
 //! `cell_site` back. Cluster ids are the ids of the initial clusters: a merge
 //! keeps the id of its largest part and retires the others, and clusters
 //! never split, so no id is ever reused. `alive` lists the living cluster ids
-//! (an `IndexSet`: O(1) insert, remove and uniform pick by position).
+//! (an [`IdSet`]: O(1) insert, remove and uniform pick by position); member
+//! lists share one arena ([`Lists`]), so that a small cluster costs a few
+//! bytes, not a vector of its own.
 //!
 //! Costs: lookups O(1); a merge moves the cells of the smaller parts only;
 //! the connectivity veto decides most moves from the 8 sites around the
@@ -15,8 +17,8 @@
 //! flood fill behind every other Moore-connectivity search (labelling here,
 //! the invariant check, the observables' walk): O(8) per node reached.
 
-use super::lattice::{DIRS, Lattice, NO_SITE};
-use indexmap::IndexSet;
+use super::lattice::{Lattice, NO_SITE};
+use super::lists::{IdSet, Lists};
 use std::collections::VecDeque;
 
 /// Marker for "no cell" / "no cluster".
@@ -103,10 +105,34 @@ pub struct Merge {
 pub struct ClustersParts {
     /// Site of each cell, by cell id.
     pub cell_site: Vec<u32>,
-    /// Cells of each cluster id, in member order (empty once retired).
-    pub members: Vec<Vec<u32>>,
+    /// Cells of each cluster id, in member order (empty once retired);
+    /// written as a list of lists.
+    pub members: Lists,
     /// Living cluster ids in the order of `Clusters::alive`.
     pub alive: Vec<u32>,
+}
+
+/// A borrowed [`Clusters`] that serialises exactly as its [`ClustersParts`]
+/// would (the same fields, in the same order), without copying them.
+#[derive(Clone, Copy, Debug)]
+pub struct ClustersView<'a>(&'a Clusters);
+
+impl ClustersView<'_> {
+    /// The parts, copied.
+    pub fn to_parts(&self) -> ClustersParts {
+        self.0.to_parts()
+    }
+}
+
+impl serde::Serialize for ClustersView<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = serializer.serialize_struct("ClustersParts", 3)?;
+        st.serialize_field("cell_site", &self.0.cell_site)?;
+        st.serialize_field("members", &self.0.members)?;
+        st.serialize_field("alive", self.0.alive.as_slice())?;
+        st.end()
+    }
 }
 
 /// Why [`Clusters::from_parts`] refused its input.
@@ -120,8 +146,8 @@ pub struct Clusters {
     site_cell: Vec<u32>,
     cell_site: Vec<u32>,
     cell_cluster: Vec<u32>,
-    members: Vec<Vec<u32>>,
-    alive: IndexSet<u32>,
+    members: Lists,
+    alive: IdSet,
     // Scratch for the connectivity search.
     mark: Vec<u32>,
     stamp: u32,
@@ -145,26 +171,28 @@ impl Clusters {
             site_cell,
             cell_site: sites.to_vec(),
             cell_cluster: vec![NONE; n],
-            members: Vec::new(),
-            alive: IndexSet::new(),
-            mark: vec![0; lattice.sites()],
+            members: Lists::with_capacity(n, n),
+            alive: IdSet::with_capacity(n),
+            mark: vec![0; n],
             stamp: 0,
             queues: [VecDeque::new(), VecDeque::new()],
         };
         // Member lists in the order the flood claims the cells: the order of
         // uniform cell picks, so it must not change.
         let mut flood = MooreFlood::default();
+        let mut cells = Vec::new();
         for start in 0..n as u32 {
             if c.cell_cluster[start as usize] != NONE {
                 continue;
             }
-            let id = c.members.len() as u32;
-            let mut cells = vec![start];
+            let id = c.members.ids() as u32;
+            cells.clear();
+            cells.push(start);
             c.cell_cluster[start as usize] = id;
             let (site_cell, cell_cluster) = (&c.site_cell, &mut c.cell_cluster);
             flood.fill(
                 sites[start as usize],
-                |s, d| lattice.neighbour(s, d),
+                |s| lattice.moore(s),
                 |_, _, s| {
                     let other = site_cell[s as usize];
                     let join = other != NONE && cell_cluster[other as usize] == NONE;
@@ -175,7 +203,7 @@ impl Clusters {
                     join
                 },
             );
-            c.members.push(cells);
+            c.members.push(&cells);
             c.alive.insert(id);
         }
         c
@@ -195,32 +223,32 @@ impl Clusters {
 
     /// Living cluster ids, in the order used for uniform picks.
     #[inline]
-    pub fn alive(&self) -> &IndexSet<u32> {
-        &self.alive
+    pub fn alive(&self) -> &[u32] {
+        self.alive.as_slice()
     }
 
     /// Whether cluster `id` is alive.
     #[inline]
     pub fn is_alive(&self, id: u32) -> bool {
-        !self.members[id as usize].is_empty()
+        self.members.len(id) > 0
     }
 
     /// Total number of cluster ids ever used (alive or retired).
     #[inline]
     pub fn id_bound(&self) -> usize {
-        self.members.len()
+        self.members.ids()
     }
 
     /// Cell ids of cluster `id` (empty when retired).
     #[inline]
     pub fn members(&self, id: u32) -> &[u32] {
-        &self.members[id as usize]
+        self.members.get(id)
     }
 
     /// Size of cluster `id`.
     #[inline]
     pub fn size(&self, id: u32) -> usize {
-        self.members[id as usize].len()
+        self.members.len(id)
     }
 
     /// Site of a cell.
@@ -262,13 +290,18 @@ impl Clusters {
         &self.cell_site
     }
 
+    /// A borrowed view that serialises as [`Clusters::to_parts`].
+    pub fn view(&self) -> ClustersView<'_> {
+        ClustersView(self)
+    }
+
     /// The data that defines this value, orders included (see
     /// [`ClustersParts`]); the inverse of [`Clusters::from_parts`].
     pub fn to_parts(&self) -> ClustersParts {
         ClustersParts {
             cell_site: self.cell_site.clone(),
             members: self.members.clone(),
-            alive: self.alive.iter().copied().collect(),
+            alive: self.alive.as_slice().to_vec(),
         }
     }
 
@@ -289,10 +322,10 @@ impl Clusters {
             alive: alive_list,
         } = parts;
         let n = cell_site.len();
-        if n > u32::MAX as usize / 2 || members.len() > n {
+        if n > u32::MAX as usize / 2 || members.ids() > n {
             return fail(format!(
                 "{} cluster ids for {n} cells (at most one id per cell)",
-                members.len()
+                members.ids()
             ));
         }
         let mut site_cell = vec![NONE; lattice.sites()];
@@ -312,8 +345,8 @@ impl Clusters {
             site_cell[s as usize] = cell as u32;
         }
         let mut cell_cluster = vec![NONE; n];
-        for (id, list) in members.iter().enumerate() {
-            for &cell in list {
+        for id in 0..members.ids() {
+            for &cell in members.get(id as u32) {
                 let Some(label) = cell_cluster.get_mut(cell as usize) else {
                     return fail(format!(
                         "cluster {id} lists cell {cell}, but there are {n} cells"
@@ -331,20 +364,21 @@ impl Clusters {
         if let Some(cell) = cell_cluster.iter().position(|&c| c == NONE) {
             return fail(format!("cell {cell} belongs to no cluster"));
         }
-        let mut alive = IndexSet::with_capacity(alive_list.len());
+        let mut alive = IdSet::with_capacity(members.ids());
         for &id in &alive_list {
-            match members.get(id as usize) {
-                None => return fail(format!("alive cluster {id} does not exist")),
-                Some(list) if list.is_empty() => {
-                    return fail(format!("alive cluster {id} has no cells"));
-                }
-                Some(_) => {}
+            if id as usize >= members.ids() {
+                return fail(format!("alive cluster {id} does not exist"));
+            }
+            if members.len(id) == 0 {
+                return fail(format!("alive cluster {id} has no cells"));
             }
             if !alive.insert(id) {
                 return fail(format!("cluster {id} listed twice as alive"));
             }
         }
-        let non_empty = members.iter().filter(|m| !m.is_empty()).count();
+        let non_empty = (0..members.ids() as u32)
+            .filter(|&id| members.len(id) > 0)
+            .count();
         if non_empty != alive.len() {
             return fail(format!(
                 "{non_empty} clusters have cells but {} are listed as alive",
@@ -357,7 +391,7 @@ impl Clusters {
             cell_cluster,
             members,
             alive,
-            mark: vec![0; lattice.sites()],
+            mark: vec![0; n],
             stamp: 0,
             queues: [VecDeque::new(), VecDeque::new()],
         })
@@ -392,8 +426,8 @@ impl Clusters {
     /// just translated), in member order.
     pub fn merge_touching_all(&mut self, lattice: &Lattice, id: u32) -> Merge {
         let mut parts: Vec<u32> = Vec::new();
-        for i in 0..self.members[id as usize].len() {
-            let s = self.cell_site[self.members[id as usize][i] as usize];
+        for i in 0..self.members.len(id) {
+            let s = self.cell_site[self.members.get(id)[i] as usize];
             self.touching(lattice, id, s, &mut parts);
         }
         self.merge_parts(id, parts)
@@ -403,7 +437,7 @@ impl Clusters {
     /// site `s`.
     #[inline]
     fn touching(&self, lattice: &Lattice, id: u32, s: u32, parts: &mut Vec<u32>) {
-        for &nb in lattice.moore_row(s) {
+        for nb in lattice.moore_row(s) {
             if nb == NO_SITE {
                 continue;
             }
@@ -431,12 +465,11 @@ impl Clusters {
             .expect("non-empty");
         parts.retain(|&p| p != survivor);
         for &p in &parts {
-            let moved = std::mem::take(&mut self.members[p as usize]);
-            for &cell in &moved {
+            for &cell in self.members.get(p) {
                 self.cell_cluster[cell as usize] = survivor;
             }
-            self.members[survivor as usize].extend_from_slice(&moved);
-            self.alive.swap_remove(&p);
+            self.members.absorb(survivor, p);
+            self.alive.swap_remove(p);
         }
         Merge {
             survivor,
@@ -509,8 +542,18 @@ impl Clusters {
         for q in &mut self.queues {
             q.clear();
         }
-        self.mark[a as usize] = marks[0];
-        self.mark[b as usize] = marks[1];
+        // Marks are kept per cell (O(cells) memory, not O(sites)); the site
+        // `to` stands for the moving cell, still at `from`.
+        let moving = self.site_cell[from as usize];
+        let cell_of = |site_cell: &[u32], y: u32| {
+            if y == to {
+                moving
+            } else {
+                site_cell[y as usize]
+            }
+        };
+        self.mark[cell_of(&self.site_cell, a) as usize] = marks[0];
+        self.mark[cell_of(&self.site_cell, b) as usize] = marks[1];
         self.queues[0].push_back(a);
         self.queues[1].push_back(b);
         loop {
@@ -518,20 +561,20 @@ impl Clusters {
                 let Some(x) = self.queues[side].pop_front() else {
                     return false;
                 };
-                for d in 0..DIRS.len() {
-                    let Some(y) = lattice.neighbour(x, d) else {
-                        continue;
-                    };
-                    let inside = y == to || (y != from && self.cluster_at(y) == id);
-                    if !inside {
+                for y in lattice.moore_row(x) {
+                    if y == NO_SITE || y == from {
                         continue;
                     }
-                    let m = self.mark[y as usize];
-                    if m == marks[1 - side] {
+                    let cell = cell_of(&self.site_cell, y);
+                    if y != to && (cell == NONE || self.cell_cluster[cell as usize] != id) {
+                        continue;
+                    }
+                    let m = &mut self.mark[cell as usize];
+                    if *m == marks[1 - side] {
                         return true;
                     }
-                    if m != marks[side] {
-                        self.mark[y as usize] = marks[side];
+                    if *m != marks[side] {
+                        *m = marks[side];
                         self.queues[side].push_back(y);
                     }
                 }
@@ -540,7 +583,7 @@ impl Clusters {
     }
 }
 
-/// Depth-first flood fill over the eight Moore directions of [`DIRS`]: the
+/// Depth-first flood fill over the eight Moore directions of [`super::lattice::DIRS`]: the
 /// one search for Moore-connected sets, whatever the nodes stand for
 /// (lattice sites in the cluster labelling of [`Clusters::new`] and in
 /// [`super::state::State::check_invariants`]; the cells of one cluster, in a
@@ -559,21 +602,21 @@ impl MooreFlood {
     /// Floods from `start`, which the caller has already claimed (marked as
     /// reached). Each claimed node, last claimed first, offers each neighbour
     /// `to = neighbour(from, d)` that exists, for `d` in the order of
-    /// [`DIRS`], to `claim(from, d, to)`, which returns whether `to` joins;
+    /// [`super::lattice::DIRS`], to `claim(from, d, to)`, which returns whether `to` joins;
     /// it must mark `to` when it does, so that no node is claimed twice.
     /// O(8 x claimed nodes) calls of `neighbour` and `claim`.
     #[inline]
     pub fn fill(
         &mut self,
         start: u32,
-        neighbour: impl Fn(u32, usize) -> Option<u32>,
+        neighbours: impl Fn(u32) -> [Option<u32>; 8],
         mut claim: impl FnMut(u32, usize, u32) -> bool,
     ) {
         self.stack.clear();
         self.stack.push(start);
         while let Some(from) = self.stack.pop() {
-            for d in 0..DIRS.len() {
-                if let Some(to) = neighbour(from, d)
+            for (d, to) in neighbours(from).into_iter().enumerate() {
+                if let Some(to) = to
                     && claim(from, d, to)
                 {
                     self.stack.push(to);

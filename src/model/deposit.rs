@@ -9,6 +9,7 @@
 use super::lattice::{Lattice, NO_SITE};
 use super::params::Deposition;
 use rand::{Rng, RngExt};
+use rustc_hash::FxHashMap;
 
 /// Why a deposition could not be completed.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -36,17 +37,28 @@ pub fn deposit<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> Result<Vec<u32>, DepositError> {
     let sites = lattice.sites();
-    let mut pool: Vec<u32> = (0..sites as u32).collect();
     match mode {
         Deposition::Uniform => {
-            for i in 0..n0 {
-                let j = rng.random_range(i..sites);
-                pool.swap(i, j);
+            // The first n0 steps of a Fisher-Yates shuffle of 0..sites, with
+            // the permutation kept sparse: `moved[j]` is the entry at
+            // position j where it differs from j. Memory O(n0), not O(L^2);
+            // the same draws and sites as a shuffle of the full array.
+            let mut moved: FxHashMap<u32, u32> = FxHashMap::default();
+            moved.reserve(2 * n0);
+            let mut placed = Vec::with_capacity(n0);
+            for i in 0..n0 as u32 {
+                let j = rng.random_range(i as usize..sites) as u32;
+                let at_j = moved.get(&j).copied().unwrap_or(j);
+                let at_i = moved.remove(&i).unwrap_or(i);
+                if j != i {
+                    moved.insert(j, at_i);
+                }
+                placed.push(at_j);
             }
-            pool.truncate(n0);
-            Ok(pool)
+            Ok(placed)
         }
         Deposition::NonTouching => {
+            let mut pool: Vec<u32> = (0..sites as u32).collect();
             // pos[s]: index of s in pool[..live], or NO_SITE once excluded.
             let mut pos: Vec<u32> = (0..sites as u32).collect();
             let mut live = sites;
@@ -73,7 +85,7 @@ pub fn deposit<R: Rng + ?Sized>(
                 let s = pool[rng.random_range(0..live)];
                 placed.push(s);
                 exclude(s, &mut pool, &mut pos, &mut live);
-                for &nb in lattice.moore_row(s) {
+                for nb in lattice.moore_row(s) {
                     if nb != NO_SITE {
                         exclude(nb, &mut pool, &mut pos, &mut live);
                     }

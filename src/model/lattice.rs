@@ -1,13 +1,15 @@
 //! The L x L square lattice of docs/model.md M1: site indexing, Moore neighbour
-//! tables and displacement arithmetic for both boundaries.
+//! arithmetic and displacement arithmetic for both boundaries.
 //!
 //! Sites are numbered `s = y * L + x`. The eight Moore directions are
-//! [`DIRS`]; `neighbour(s, d)` is a table lookup (O(1)) and returns `None`
-//! for a site outside a walled lattice. [`Lattice::offset`] moves a site by an
+//! [`DIRS`]; `neighbour(s, d)` and `moore_row(s)` are computed from the index
+//! (O(1), no table) and give `None` / `NO_SITE` for a site outside a walled
+//! lattice. [`Lattice::offset`] moves a site by an
 //! arbitrary small displacement (used by the energy kernel), and
 //! [`Lattice::delta`] gives the minimal-image displacement between two sites.
 
 use super::params::Boundary;
+use strength_reduce::StrengthReducedU32;
 
 /// Marker for "no site" in neighbour tables.
 pub const NO_SITE: u32 = u32::MAX;
@@ -24,53 +26,34 @@ pub const DIRS: [(i32, i32); 8] = [
     (1, 1),
 ];
 
-/// Lattice geometry and the Moore neighbour table.
+/// Lattice geometry: sizes, the boundary and neighbour arithmetic. Holds no
+/// per-site data (an L = 8000 lattice costs the same few bytes as a small
+/// one): a neighbour is computed from the site index, with a fast path for
+/// sites away from the edges.
 #[derive(Clone, Debug)]
 pub struct Lattice {
     l: usize,
     boundary: Boundary,
-    /// `moore[8*s + d]`: the site in direction `DIRS[d]` from `s`, or `NO_SITE`.
-    moore: Vec<u32>,
+    /// L, for division by multiplication (`s / L` and `s % L` in a few cycles).
+    by_l: StrengthReducedU32,
+    /// Index step of each direction of [`DIRS`] at an interior site: dy * L + dx.
+    steps: [i32; 8],
 }
 
 impl Lattice {
-    /// Builds the geometry and its neighbour table (O(L^2)).
+    /// The geometry of an L x L lattice (O(1)). Requires 1 <= L and L * L < 2^32.
     pub fn new(l: usize, boundary: Boundary) -> Lattice {
-        let mut moore = vec![NO_SITE; 8 * l * l];
-        // The neighbouring coordinates of v (v - 1, v, v + 1) in 0..l:
-        // wrapped on the torus, u32::MAX past a wall.
-        let around = |v: usize| -> [u32; 3] {
-            let wrap = boundary == Boundary::Periodic;
-            let below = if v > 0 {
-                v as u32 - 1
-            } else if wrap {
-                l as u32 - 1
-            } else {
-                u32::MAX
-            };
-            let above = if v + 1 < l {
-                v as u32 + 1
-            } else if wrap {
-                0
-            } else {
-                u32::MAX
-            };
-            [below, v as u32, above]
-        };
-        let offsets = DIRS.map(|(dx, dy)| ((dx + 1) as usize, (dy + 1) as usize));
-        for y in 0..l {
-            let ys = around(y);
-            for x in 0..l {
-                let xs = around(x);
-                let row = &mut moore[8 * (y * l + x)..8 * (y * l + x) + 8];
-                for (slot, &(i, j)) in row.iter_mut().zip(&offsets) {
-                    if xs[i] != u32::MAX && ys[j] != u32::MAX {
-                        *slot = ys[j] * l as u32 + xs[i];
-                    }
-                }
-            }
+        assert!(
+            l >= 1 && (l as u64) * (l as u64) < u64::from(u32::MAX),
+            "L = {l} is outside 1..=65535"
+        );
+        let steps = DIRS.map(|(dx, dy)| dy * l as i32 + dx);
+        Lattice {
+            l,
+            boundary,
+            by_l: StrengthReducedU32::new(l as u32),
+            steps,
         }
-        Lattice { l, boundary, moore }
     }
 
     /// Side length L.
@@ -94,8 +77,8 @@ impl Lattice {
     /// Coordinates (x, y) of a site.
     #[inline]
     pub fn xy(&self, s: u32) -> (i32, i32) {
-        let s = s as usize;
-        ((s % self.l) as i32, (s / self.l) as i32)
+        let (y, x) = StrengthReducedU32::div_rem(s, self.by_l);
+        (x as i32, y as i32)
     }
 
     /// Site at coordinates inside the lattice.
@@ -128,15 +111,40 @@ impl Lattice {
     /// The Moore neighbour of `s` in direction `d` (index into [`DIRS`]).
     #[inline]
     pub fn neighbour(&self, s: u32, d: usize) -> Option<u32> {
-        let n = self.moore[8 * s as usize + d];
-        (n != NO_SITE).then_some(n)
+        let (x, y) = self.xy(s);
+        let l = self.l as i32;
+        if x > 0 && y > 0 && x < l - 1 && y < l - 1 {
+            Some((s as i32 + self.steps[d]) as u32)
+        } else {
+            let (dx, dy) = DIRS[d];
+            self.offset(s, dx, dy)
+        }
     }
 
-    /// All eight table entries of `s` (`NO_SITE` where none).
+    /// The eight Moore neighbours of `s` in the order of [`DIRS`] (`NO_SITE`
+    /// outside a walled lattice). Away from the edges each is `s` plus a
+    /// fixed step.
     #[inline]
-    pub fn moore_row(&self, s: u32) -> &[u32] {
-        let i = 8 * s as usize;
-        &self.moore[i..i + 8]
+    pub fn moore_row(&self, s: u32) -> [u32; 8] {
+        let (x, y) = self.xy(s);
+        let l = self.l as i32;
+        if x > 0 && y > 0 && x < l - 1 && y < l - 1 {
+            self.steps.map(|step| (s as i32 + step) as u32)
+        } else {
+            self.edge_row(s)
+        }
+    }
+
+    /// [`Lattice::moore_row`] as options (`None` outside a walled lattice).
+    #[inline]
+    pub fn moore(&self, s: u32) -> [Option<u32>; 8] {
+        self.moore_row(s).map(|n| (n != NO_SITE).then_some(n))
+    }
+
+    /// [`Lattice::moore_row`] of a site on an edge.
+    #[inline(never)]
+    fn edge_row(&self, s: u32) -> [u32; 8] {
+        DIRS.map(|(dx, dy)| self.offset(s, dx, dy).unwrap_or(NO_SITE))
     }
 
     /// Minimal-image displacement from `a` to `b` (plain difference on walls).

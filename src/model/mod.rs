@@ -20,6 +20,7 @@ pub mod clusters;
 pub mod deposit;
 pub mod energy;
 pub mod lattice;
+pub mod lists;
 pub mod params;
 pub mod rates;
 pub mod rules;

@@ -329,7 +329,7 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
 pub fn empty_neighbours(lattice: &Lattice, clusters: &Clusters, s: u32) -> (usize, [u32; 8]) {
     let mut empty = [0u32; 8];
     let mut k = 0;
-    for &nb in lattice.moore_row(s) {
+    for nb in lattice.moore_row(s) {
         if nb != lattice::NO_SITE && clusters.cell_at(nb).is_none() {
             empty[k] = nb;
             k += 1;

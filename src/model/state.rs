@@ -169,7 +169,7 @@ impl State {
             if !c.is_alive(id) {
                 return fail(format!("cell {cell} labelled with retired cluster {id}"));
             }
-            for &nb in lat.moore_row(s) {
+            for nb in lat.moore_row(s) {
                 if nb != NO_SITE {
                     let other = c.cluster_at(nb);
                     if other != NONE && other != id {
@@ -188,7 +188,7 @@ impl State {
             let mut reached = 1;
             flood.fill(
                 c.site_of(start),
-                |s, d| lat.neighbour(s, d),
+                |s| lat.moore(s),
                 |_, _, s| match c.cell_at(s) {
                     Some(o) if !seen[o as usize] => {
                         seen[o as usize] = true;

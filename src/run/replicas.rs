@@ -530,7 +530,7 @@ fn run_one(
             Ok(ReplicaEnd::Finished { resumed })
         }
         RunEnd::Interrupted(t) => {
-            Checkpoint::capture(&sim, block.samples, None)
+            Checkpoint::view(&sim, block.samples, None)
                 .write(&ckpt)
                 .map_err(|e| BlockError::Checkpoint {
                     path: ckpt.clone(),

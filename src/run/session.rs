@@ -588,7 +588,7 @@ impl Session {
         stops.dedup();
         let (samples, every) = (self.samples, self.checkpoint_every);
         let save = move |t: u64, sim: &Simulation| {
-            Checkpoint::capture(sim, samples, every)
+            Checkpoint::view(sim, samples, every)
                 .write(&checkpoint::periodic_path(&dir, t))
                 .map_err(|e| io::Error::other(e.to_string()))
         };
@@ -633,7 +633,7 @@ impl Session {
                 self.dir.display()
             )));
         }
-        if let Err(e) = Checkpoint::capture(sim, self.samples, self.checkpoint_every)
+        if let Err(e) = Checkpoint::view(sim, self.samples, self.checkpoint_every)
             .write(&checkpoint::final_path(&self.dir))
         {
             let e = SessionError::from(e);

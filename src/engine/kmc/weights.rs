@@ -391,10 +391,7 @@ impl RollWeights {
         let (cells, counts) = (clusters.site_cells(), energy.counts());
         let a = clusters.site_of(c);
         let at_cell = self.table.key(counts[a as usize].map(i32::from));
-        let ring: &[u32; 8] = lattice
-            .moore_row(a)
-            .try_into()
-            .expect("a Moore row has 8 sites");
+        let ring = lattice.moore_row(a);
         let mut empty = 0;
         let mut sum = 0.0;
         for (&s, &own) in ring.iter().zip(&self.own) {

@@ -234,7 +234,7 @@ pub(super) fn walk(
             sites,
             (rel, seen, flood),
             |i| grid.at[i],
-            |p, d| grid.neighbour(p, d),
+            |p| std::array::from_fn(|d| grid.neighbour(p, d)),
             |p| grid.cells[p as usize] as usize,
         );
     }
@@ -255,9 +255,10 @@ pub(super) fn walk(
         sites,
         (rel, seen, flood),
         |i| i as u32,
-        |i, d| {
-            let s = lattice.neighbour(sites[i as usize], d)?;
-            index.get(&s).copied()
+        |i| {
+            lattice
+                .moore(sites[i as usize])
+                .map(|s| s.and_then(|s| index.get(&s).copied()))
         },
         |i| i as usize,
     )
@@ -274,7 +275,7 @@ fn walk_with<const CARRY: bool>(
     sites: &[u32],
     (rel, seen, flood): (&mut Vec<(i64, i64)>, &mut Vec<bool>, &mut MooreFlood),
     node: impl Fn(usize) -> u32,
-    neighbour: impl Fn(u32, usize) -> Option<u32>,
+    neighbour: impl Fn(u32) -> [Option<u32>; 8],
     index: impl Fn(u32) -> usize,
 ) -> Walk {
     let n = sites.len();
