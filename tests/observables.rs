@@ -365,5 +365,17 @@ fn resume_continues_sizes_and_snapshots_and_checkpoints_can_be_pictured() {
             .sum::<u64>(),
         160
     );
+    // An explicit scale is kept; one too large is refused, naming the
+    // valid range (L = 40: at most 16384 / 40 = 409 pixels per site).
+    let scaled = root.join("scaled");
+    ok(&["snapshot", s(&ckpt), "--out", s(&scaled), "--scale", "9"]);
+    assert_eq!(png_size(&scaled.join("snapshot-300.png")), (360, 396));
+    let out = cellagg(&["snapshot", s(&ckpt), "--out", s(&scaled), "--scale", "410"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--scale 410") && err.contains("1..=409"),
+        "{err}"
+    );
     fs::remove_dir_all(&root).unwrap();
 }

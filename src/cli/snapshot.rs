@@ -1,9 +1,11 @@
 //! `cellagg snapshot CHECKPOINT...`: pictures (and optionally per-cluster
-//! tables) of the states saved in checkpoints.
+//! tables) of the states saved in checkpoints, at a scale chosen from the
+//! lattice side or given with `--scale`.
 
 use super::UsageError;
 use cellagg::io::checkpoint::Checkpoint;
 use cellagg::io::records::{write_cluster_table, write_state_snapshot};
+use cellagg::io::snapshot::Scale;
 use cellagg::observe::census::census;
 use clap::Args;
 use std::io::Write;
@@ -22,6 +24,12 @@ pub struct SnapshotArgs {
     /// Also write the per-cluster table `clusters-<t>.csv`.
     #[arg(long)]
     pub clusters: bool,
+    /// Pixels per lattice site, N * L at most 16384 [default: the largest N
+    /// in 1..=4 with N * L <= 4096; a lattice wider than 4096 sites is
+    /// downsampled, each pixel a block of ceil(L / 4096) sites drawn in the
+    /// colour of its first occupied site]
+    #[arg(long, value_name = "N")]
+    pub scale: Option<u32>,
 }
 
 /// Writes `snapshot-<t>.png` (t the checkpoint's time in sweeps) for every
@@ -33,6 +41,12 @@ pub fn run(args: SnapshotArgs) -> anyhow::Result<ExitCode> {
         let sim = ckpt
             .restore()
             .map_err(|e| UsageError(format!("cannot restore {}: {e}", path.display())))?;
+        let l = sim.state.lattice.side();
+        let scale = match args.scale {
+            None => Scale::fit(l),
+            Some(n) => Scale::pixels_per_site(l, n)
+                .map_err(|e| UsageError(format!("--scale {n} for {}: {e}", path.display())))?,
+        };
         let dir = match (&args.out, path.parent()) {
             (Some(out), _) => out.clone(),
             (None, Some(p)) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -42,7 +56,7 @@ pub fn run(args: SnapshotArgs) -> anyhow::Result<ExitCode> {
         // A checkpoint of an interrupted run may lie between sweeps.
         let label = ckpt.time().to_string();
         let png = dir.join(format!("snapshot-{label}.png"));
-        write_state_snapshot(&png, &sim.state, &format!("t = {label} sweeps"))?;
+        write_state_snapshot(&png, &sim.state, scale, &format!("t = {label} sweeps"))?;
         let _ = writeln!(std::io::stdout().lock(), "{}", png.display());
         if args.clusters {
             let csv = dir.join(format!("clusters-{label}.csv"));

@@ -2,13 +2,16 @@
 //! are written, for the figures, the validation report and the lattice
 //! snapshots. Pixels are written as RGB, or quantised to a fixed 256-colour
 //! palette and written indexed (about a third of the size for figures of
-//! flat colours and antialiased text); [`PictureError`] is the error both
-//! report when a picture cannot be made.
+//! flat colours and antialiased text), or streamed row by row as RGB
+//! ([`write_rgb_png_rows`], for pictures too large to hold at once);
+//! [`PictureError`] is the error they all report when a picture cannot be
+//! made.
 //!
-//! Cost: one pass over the pixels plus the encoder's deflate.
+//! Cost: one pass over the pixels plus the encoder's deflate; memory: the
+//! caller's pixels, or one row when streamed.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// Why a picture (a figure or a snapshot) could not be written.
@@ -59,6 +62,46 @@ pub fn encode_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), png
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder.write_header()?;
     writer.write_image_data(rgb)?;
+    writer.finish()
+}
+
+/// Writes an 8-bit RGB PNG of `w` x `h` pixels row by row, holding one row
+/// in memory: `row(y, buf)` fills row `y` (`buf` is `w * 3` bytes, R, G, B
+/// per pixel) for `y = 0, 1, ..., h - 1` in turn, and each row goes to the
+/// encoder (the png crate's `StreamWriter`) before the next is asked for.
+/// The error names `path`.
+pub fn write_rgb_png_rows(
+    path: &Path,
+    w: u32,
+    h: u32,
+    row: impl FnMut(u32, &mut [u8]),
+) -> Result<(), PictureError> {
+    stream_rgb_png(path, w, h, row).map_err(|source| PictureError::Encode {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// [`write_rgb_png_rows`] without the path in the error.
+fn stream_rgb_png(
+    path: &Path,
+    w: u32,
+    h: u32,
+    mut row: impl FnMut(u32, &mut [u8]),
+) -> Result<(), png::EncodingError> {
+    let file = File::create(path)?;
+    let mut encoder = png::Encoder::new(BufWriter::new(file), w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    let mut stream = writer.stream_writer()?;
+    let mut buf = vec![0u8; w as usize * 3];
+    for y in 0..h {
+        row(y, &mut buf);
+        stream.write_all(&buf)?;
+    }
+    stream.finish()?;
+    // Writes the closing chunk and flushes the file, reporting failures.
     writer.finish()
 }
 

@@ -31,9 +31,8 @@
 use std::io;
 use std::path::{Path, PathBuf};
 
-use crate::io::snapshot::{DEFAULT_SCALE, SnapshotCell, write_snapshot_png_titled};
+use crate::io::snapshot::{Scale, snapshot_cells, write_snapshot_png_titled};
 use crate::io::table::{Num, csv_text, write_csv};
-use crate::model::rates::mobile;
 use crate::model::state::State;
 use crate::observe::census::Measured;
 
@@ -112,26 +111,17 @@ pub fn snapshot_path(dir: &Path, t: u64) -> PathBuf {
 
 /// Writes a PNG picture of `state` (each cluster in its colour, mobile
 /// clusters light, aggregates saturated and outlined; see
-/// [`crate::io::snapshot`]) with a title strip, [`DEFAULT_SCALE`] pixels per
-/// site: `4 L` x `4 L + 36` pixels.
-pub fn write_state_snapshot(path: &Path, state: &State, title: &str) -> io::Result<()> {
-    let c = &state.clusters;
-    let cells: Vec<SnapshotCell> = c
-        .cell_sites()
-        .iter()
-        .enumerate()
-        .map(|(cell, &s)| {
-            let (x, y) = state.lattice.xy(s);
-            let id = c.cluster_of(cell as u32);
-            SnapshotCell {
-                x: x as u32,
-                y: y as u32,
-                cluster: id,
-                mobile: mobile(state.params.n_c, c.size(id)),
-            }
-        })
-        .collect();
-    write_snapshot_png_titled(path, state.lattice.side(), &cells, DEFAULT_SCALE, title)
+/// [`crate::io::snapshot`]) at `scale` with a title strip: at
+/// [`Scale::fit`], `4 L` x `4 L + 36` pixels for L up to 1024, at most
+/// 4096 pixels wide for any L.
+pub fn write_state_snapshot(
+    path: &Path,
+    state: &State,
+    scale: Scale,
+    title: &str,
+) -> io::Result<()> {
+    let cells = snapshot_cells(state);
+    write_snapshot_png_titled(path, state.lattice.side(), &cells, scale, title)
         .map_err(io::Error::other)
 }
 

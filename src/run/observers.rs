@@ -13,6 +13,7 @@ use crate::io::records::{
     Histogram, SIZES_HEADER, cluster_table_path, push_size_rows, snapshot_path,
     write_cluster_table, write_state_snapshot,
 };
+use crate::io::snapshot::Scale;
 use crate::model::state::State;
 use crate::observe::census::{census, size_histogram};
 use crate::observe::series::{CsvSeries, Sample};
@@ -101,7 +102,8 @@ impl Observer for ClusterTables {
     }
 }
 
-/// Writes `snapshot-<t>.png` into a folder at every time it observes.
+/// Writes `snapshot-<t>.png` into a folder at every time it observes, at
+/// the scale [`Scale::fit`] chooses from the lattice side.
 pub struct Snapshots {
     dir: PathBuf,
 }
@@ -121,7 +123,8 @@ impl Snapshots {
 impl Observer for Snapshots {
     fn observe(&mut self, t: u64, state: &State) -> io::Result<()> {
         let title = format!("t = {t} sweeps");
-        write_state_snapshot(&snapshot_path(&self.dir, t), state, &title)
+        let scale = Scale::fit(state.lattice.side());
+        write_state_snapshot(&snapshot_path(&self.dir, t), state, scale, &title)
     }
 }
 
