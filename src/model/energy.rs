@@ -167,6 +167,17 @@ impl EnergyField {
         de
     }
 
+    /// How many cells are Moore neighbours of site `s` (the cell at `s`
+    /// excluded): class 1 of `rings`, classes 1 and 2 of `shells`. O(1).
+    #[inline]
+    pub fn moore_count(&self, s: u32) -> u32 {
+        let c = self.counts[s as usize];
+        match self.neighbourhood {
+            Neighbourhood::Rings => u32::from(c[0]),
+            Neighbourhood::Shells => u32::from(c[0]) + u32::from(c[1]),
+        }
+    }
+
     /// The binding weights (eps1, eps2, eps3).
     pub fn eps(&self) -> [f64; 3] {
         self.eps
@@ -295,6 +306,7 @@ pub fn brute_total_energy(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::lattice::NO_SITE;
     use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -310,6 +322,27 @@ mod tests {
         };
         assert_eq!(by_class(&rings), [8, 16, 24]);
         assert_eq!(by_class(&shells), [4, 4, 4]);
+    }
+
+    #[test]
+    fn moore_count_counts_the_occupied_moore_neighbours() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
+            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
+                let lat = Lattice::new(9, boundary);
+                let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.4)).collect();
+                let mut f = EnergyField::new(&lat, nb, [1.0; 3]);
+                (0..81u32).filter(|&s| occupied[s as usize]).for_each(|s| f.add(&lat, s));
+                for s in 0..81u32 {
+                    let brute = lat
+                        .moore_row(s)
+                        .iter()
+                        .filter(|&&q| q != NO_SITE && occupied[q as usize])
+                        .count();
+                    assert_eq!(f.moore_count(s) as usize, brute, "{nb:?} {boundary:?} site {s}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -305,11 +305,15 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
     // Every cell leaves before any arrives (a cell may move onto the old
     // site of another); membership does not change meanwhile.
     let n = clusters.size(id);
+    let mut before = 0u32;
     for i in 0..n {
         let cell = clusters.members(id)[i];
-        energy.remove(lattice, clusters.site_of(cell));
+        let s = clusters.site_of(cell);
+        before += energy.moore_count(s);
+        energy.remove(lattice, s);
         clusters.lift(cell);
     }
+    let mut after = 0u32;
     for i in 0..n {
         let cell = clusters.members(id)[i];
         let to = lattice
@@ -317,9 +321,19 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
             .expect("direction checked against the walls");
         clusters.put(cell, to);
         energy.add(lattice, to);
+        after += energy.moore_count(to);
     }
     counters.moves += 1;
-    let merge = clusters.merge_touching_all(lattice, id);
+    // Before the move every Moore neighbour of a cell of `id` was a cell of
+    // `id` (distinct clusters never touch, M4), and a rigid translation
+    // keeps those pairs. So the summed Moore counts grow exactly by the
+    // contacts with other clusters: equal sums prove there is nothing to
+    // merge, without looking at the 8 neighbours of every cell.
+    let merge = if after == before {
+        no_merge(id)
+    } else {
+        clusters.merge_touching_all(lattice, id)
+    };
     (Outcome::Moved { dir }, merge)
 }
 

@@ -109,5 +109,6 @@ pub use observables::{
     BOUNDS, Bound, CLOCK_OBSERVABLES, CUMULATIVE, DIST_OBSERVABLES, EVENT_OBSERVABLES,
     MEAN_OBSERVABLES, bound_of, event_values,
 };
-pub use result::{CANDIDATES, RunSuiteOptions, SuiteResult, run_suite};
+pub use result::{RunSuiteOptions, SuiteResult, run_suite};
+pub use suite::CANDIDATES;
 pub use suite::{ALPHA, Agreement, BOUND_FROM, Case, EQUAL_FROM, SLOW_RATE, Suite, full, quick};

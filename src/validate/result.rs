@@ -3,7 +3,7 @@
 //!
 //! For each case: one ensemble of each event-driven engine (the candidates:
 //! `kmc`, with rejection-free rolling, and `kmc-attempts`, see
-//! [`CANDIDATES`]), one sweep ensemble per reference order, one ensemble per
+//! [`super::suite::CANDIDATES`]), one sweep ensemble per reference order, one ensemble per
 //! control of the case; then every (reference, candidate) comparison
 //! ([`compare::compare`]). Cost: that of the ensembles (see
 //! [`super::ensemble`]); the tests take milliseconds.
@@ -11,15 +11,10 @@
 use super::compare::{self, Comparison, ControlSummary};
 use super::controls::CONTROLS;
 use super::ensemble::{Candidate, run_ensemble};
-use super::suite::{Agreement, Suite};
+use super::suite::{Agreement, CANDIDATES, Suite};
 use crate::engine::EngineKind;
 use crate::model::state::StateError;
 use std::time::Instant;
-
-/// The exact event-driven engines, each compared with every reference of
-/// every case. Both run on the same replica streams (`R..2R`): they are
-/// compared with the sweep, not with each other.
-pub const CANDIDATES: [EngineKind; 2] = [EngineKind::Kmc, EngineKind::KmcAttempts];
 
 /// Options of [`run_suite`].
 #[derive(Clone, Copy, Debug, Default)]

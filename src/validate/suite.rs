@@ -7,10 +7,17 @@
 //! suite is instant; [`Case::max_rate`] is O(n0).
 
 use super::controls::{CONTROLS, Control};
+use crate::engine::EngineKind;
 use crate::model::params::{Boundary, CriticalSize, Neighbourhood, Order, Params};
 use crate::model::rules::{Model, Physics};
 use crate::observe::schedule::SampleSpec;
 use serde::Serialize;
+
+
+/// The exact event-driven engines, each compared with every reference of
+/// every case. Both run on the same replica streams (`R..2R`): they are
+/// compared with the sweep, not with each other.
+pub const CANDIDATES: [EngineKind; 2] = [EngineKind::Kmc, EngineKind::KmcAttempts];
 
 /// Largest event rate a(n) for which a case may compare the distributions of
 /// event counts (see the module docs).
@@ -141,7 +148,7 @@ pub struct Suite {
 impl Suite {
     /// Number of faithful (engine against engine) comparisons.
     pub fn faithful_comparisons(&self) -> usize {
-        super::result::CANDIDATES.len() * self.cases.iter().map(|c| c.orders.len()).sum::<usize>()
+        CANDIDATES.len() * self.cases.iter().map(|c| c.orders.len()).sum::<usize>()
     }
 
     /// Holm level inside one comparison: alpha / faithful comparisons.

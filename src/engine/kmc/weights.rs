@@ -375,6 +375,12 @@ impl RollWeights {
     /// p_roll(n)/n is `factor`.
     #[inline]
     fn cell_weight<P: Physics>(&self, state: &State, physics: &P, factor: f64, c: u32) -> f64 {
+        // Eight occupied Moore neighbours (read from the energy field's
+        // counts in one load): no target, weight 0, without the ring scan.
+        // Most cells of a compact cluster are such interior cells.
+        if state.energy.moore_count(state.clusters.site_of(c)) == 8 {
+            return 0.0;
+        }
         let (empty, sum) = self.acceptances(state, c, |_, _| {});
         if empty == 0 {
             return 0.0;
