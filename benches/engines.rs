@@ -8,7 +8,9 @@
 //! - `early_large`: the first 100 sweeps at L = 1000, n0 = 50000;
 //! - `late_compaction`: the default run's late phase at the paper's
 //!   beta = 0.05, continued from t = 4000 to t = 100000;
-//! - `late_compaction_slow`: the same at beta = 0.0005.
+//! - `late_compaction_slow`: the same at beta = 0.0005;
+//! - `setup_large`: building an L = 8000 simulation (deposition to the
+//!   first event), issue 11.
 //!
 //! The late phases start from one state at t = 4000 (made once, by
 //! `kmc-attempts`, as `cellagg run` then `resume --engine E` would) handed
@@ -118,10 +120,36 @@ fn engines(c: &mut Criterion) {
     }
 }
 
+/// `setup_large`: deposition, cluster labelling, energy field and engine
+/// set-up of an L = 8000 lattice at density 0.05 (n0 = 3 200 000), for
+/// each engine: what a run pays before its first event.
+fn setup_large(c: &mut Criterion) {
+    let params = Params {
+        l: 8000,
+        n0: 3_200_000,
+        ..Params::default()
+    };
+    params.validate().expect("benchmark parameters are valid");
+    let mut group = c.benchmark_group("setup_large");
+    group
+        .sampling_mode(SamplingMode::Flat)
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(15));
+    for kind in ENGINES {
+        group.bench_with_input(
+            BenchmarkId::new(kind.to_string(), params.l),
+            &params,
+            |b, p| b.iter(|| Simulation::new(p, kind).expect("valid parameters")),
+        );
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     // No plots: they need system fonts, and the numbers are what matters.
     config = Criterion::default().without_plots();
-    targets = engines
+    targets = engines, setup_large
 }
 criterion_main!(benches);

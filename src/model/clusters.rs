@@ -627,7 +627,7 @@ impl MooreFlood {
 }
 
 /// Moore-connected components of a set of sites, by brute force: every pair
-/// is compared through [`Lattice::touching`], without neighbour tables or
+/// is compared through [`Lattice::touching`], without neighbour arithmetic or
 /// [`MooreFlood`], so tests use it as an independent reference. O(n^2).
 /// Returns a component label per input site.
 pub fn brute_components(lattice: &Lattice, sites: &[u32]) -> Vec<usize> {

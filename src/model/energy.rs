@@ -332,14 +332,20 @@ mod tests {
                 let lat = Lattice::new(9, boundary);
                 let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.4)).collect();
                 let mut f = EnergyField::new(&lat, nb, [1.0; 3]);
-                (0..81u32).filter(|&s| occupied[s as usize]).for_each(|s| f.add(&lat, s));
+                (0..81u32)
+                    .filter(|&s| occupied[s as usize])
+                    .for_each(|s| f.add(&lat, s));
                 for s in 0..81u32 {
                     let brute = lat
                         .moore_row(s)
                         .iter()
                         .filter(|&&q| q != NO_SITE && occupied[q as usize])
                         .count();
-                    assert_eq!(f.moore_count(s) as usize, brute, "{nb:?} {boundary:?} site {s}");
+                    assert_eq!(
+                        f.moore_count(s) as usize,
+                        brute,
+                        "{nb:?} {boundary:?} site {s}"
+                    );
                 }
             }
         }

@@ -11,7 +11,7 @@
 use super::params::Boundary;
 use strength_reduce::StrengthReducedU32;
 
-/// Marker for "no site" in neighbour tables.
+/// Marker for "no site" in a Moore row ([`Lattice::moore_row`]) outside a walled lattice.
 pub const NO_SITE: u32 = u32::MAX;
 
 /// The eight Moore directions (dx, dy), in a fixed order.

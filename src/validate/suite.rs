@@ -13,7 +13,6 @@ use crate::model::rules::{Model, Physics};
 use crate::observe::schedule::SampleSpec;
 use serde::Serialize;
 
-
 /// The exact event-driven engines, each compared with every reference of
 /// every case. Both run on the same replica streams (`R..2R`): they are
 /// compared with the sweep, not with each other.

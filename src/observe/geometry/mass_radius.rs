@@ -115,7 +115,7 @@ mod tests {
     /// A chain long enough for the 128-bit mass-radius arithmetic agrees with
     /// a shorter one computed in 64 bits: both give D_mr = 1. (Positions
     /// directly: a lattice wide enough for the long chain would not fit in
-    /// memory with its neighbour table.)
+    /// memory with its per-site tables.)
     #[test]
     fn wide_mass_radius_arithmetic() {
         let dimension = |rel: &[(i64, i64)]| {

@@ -18,7 +18,7 @@
 //!   frame coordinates are the unwrapped positions.
 //! - A set that occupies every column or every row of the torus, or whose
 //!   bounding box is much larger than the set, uses a hash map of its sites
-//!   and the lattice's neighbour table instead. Positions are then carried
+//!   and the lattice's neighbour arithmetic instead. Positions are then carried
 //!   along the contacts, and the set is *spanning* when a cell is reached
 //!   again at another position (it winds around the torus).
 //!
