@@ -366,10 +366,12 @@ impl Checkpoint {
         let lattice = Lattice::new(params.l, params.boundary);
         let clusters = Clusters::from_parts(&lattice, self.clusters.clone())
             .map_err(|e| bad(e.to_string()))?;
-        let mut energy = EnergyField::new(&lattice, params.neighbourhood, params.eps);
-        for &s in clusters.cell_sites() {
-            energy.add(&lattice, s);
-        }
+        let energy = EnergyField::from_occupied(
+            &lattice,
+            params.neighbourhood,
+            params.eps,
+            clusters.occupied_sites(),
+        );
         let state = State {
             params,
             lattice,

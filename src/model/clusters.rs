@@ -177,8 +177,23 @@ impl Clusters {
             stamp: 0,
             queues: [VecDeque::new(), VecDeque::new()],
         };
+        // The occupied Moore directions of every cell, found in one pass in
+        // site order (the rows it reads stay in the cache): most cells at a
+        // low density touch nothing, and the flood below reads the lattice
+        // only in the directions that hold a cell.
+        let mut around = vec![0u8; n];
+        for s in c.occupied_sites() {
+            let mut mask = 0u8;
+            for (d, q) in lattice.moore_row(s).into_iter().enumerate() {
+                if q != NO_SITE && c.site_cell[q as usize] != NONE {
+                    mask |= 1 << d;
+                }
+            }
+            around[c.site_cell[s as usize] as usize] = mask;
+        }
         // Member lists in the order the flood claims the cells: the order of
-        // uniform cell picks, so it must not change.
+        // uniform cell picks, so it must not change. (Skipping the empty
+        // directions skips only sites the flood would not claim.)
         let mut flood = MooreFlood::default();
         let mut cells = Vec::new();
         for start in 0..n as u32 {
@@ -189,10 +204,19 @@ impl Clusters {
             cells.clear();
             cells.push(start);
             c.cell_cluster[start as usize] = id;
+            if around[start as usize] == 0 {
+                c.members.push(&cells);
+                c.alive.insert(id);
+                continue;
+            }
             let (site_cell, cell_cluster) = (&c.site_cell, &mut c.cell_cluster);
             flood.fill(
                 sites[start as usize],
-                |s| lattice.moore(s),
+                |s| {
+                    let mask = around[site_cell[s as usize] as usize];
+                    let row = lattice.moore_row(s);
+                    std::array::from_fn(|d| (mask >> d & 1 == 1).then_some(row[d]))
+                },
                 |_, _, s| {
                     let other = site_cell[s as usize];
                     let join = other != NONE && cell_cluster[other as usize] == NONE;
@@ -283,6 +307,15 @@ impl Clusters {
     #[inline]
     pub fn site_cells(&self) -> &[u32] {
         &self.site_cell
+    }
+
+    /// The occupied sites in increasing order (one pass over the lattice).
+    pub fn occupied_sites(&self) -> impl Iterator<Item = u32> + '_ {
+        self.site_cell
+            .iter()
+            .enumerate()
+            .filter(|&(_, &c)| c != NONE)
+            .map(|(s, _)| s as u32)
     }
 
     /// All cell sites, by cell id.

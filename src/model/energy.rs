@@ -231,6 +231,25 @@ impl EnergyField {
         &self.counts
     }
 
+    /// The field of cells at the sites `occupied` (distinct). Given in
+    /// increasing order (as [`super::clusters::Clusters::occupied_sites`]
+    /// gives them), each addition touches rows that the previous ones
+    /// brought into the cache, so building the field of a large lattice
+    /// costs about a pass over it rather than a cache miss per kernel row.
+    /// Counts and pairs are sums: the order does not change them.
+    pub fn from_occupied(
+        lattice: &Lattice,
+        neighbourhood: Neighbourhood,
+        eps: [f64; 3],
+        occupied: impl IntoIterator<Item = u32>,
+    ) -> EnergyField {
+        let mut field = EnergyField::new(lattice, neighbourhood, eps);
+        for s in occupied {
+            field.add(lattice, s);
+        }
+        field
+    }
+
     /// The field rebuilt from scratch from the occupied sites.
     pub fn rebuilt(
         &self,

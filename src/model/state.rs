@@ -82,10 +82,12 @@ impl State {
     /// A state with cells at the given distinct sites (hand-built cases).
     pub fn from_sites(params: Params, lattice: Lattice, sites: &[u32]) -> State {
         let clusters = Clusters::new(&lattice, sites);
-        let mut energy = EnergyField::new(&lattice, params.neighbourhood, params.eps);
-        for &s in sites {
-            energy.add(&lattice, s);
-        }
+        let energy = EnergyField::from_occupied(
+            &lattice,
+            params.neighbourhood,
+            params.eps,
+            clusters.occupied_sites(),
+        );
         State {
             params,
             lattice,
