@@ -158,7 +158,7 @@ impl Clusters {
     /// Places cells at the given distinct sites (cell i at `sites[i]`) and
     /// groups them into their Moore-connected components (M2, M4).
     pub fn new(lattice: &Lattice, sites: &[u32]) -> Clusters {
-        let mut site_cell = vec![NONE; lattice.sites()];
+        let mut site_cell = super::pages::filled(lattice.sites(), NONE);
         for (i, &s) in sites.iter().enumerate() {
             assert_eq!(
                 site_cell[s as usize], NONE,
@@ -361,7 +361,7 @@ impl Clusters {
                 members.ids()
             ));
         }
-        let mut site_cell = vec![NONE; lattice.sites()];
+        let mut site_cell = super::pages::filled(lattice.sites(), NONE);
         for (cell, &s) in cell_site.iter().enumerate() {
             if s as usize >= site_cell.len() {
                 return fail(format!(

@@ -71,7 +71,7 @@ impl EnergyField {
             neighbourhood,
             kernel,
             rows,
-            counts: vec![[0; 3]; lattice.sites()],
+            counts: super::pages::filled(lattice.sites(), [0; 3]),
             pairs: [0; 3],
         }
     }

@@ -10,6 +10,7 @@
 //! | M6, M8 probabilities and rates, the n_c rule | [`rates`] |
 //! | M6, M7 what an action does | [`rules`] |
 //! | the whole system and its invariants | [`state`] |
+//! | per-site arrays on huge pages | [`pages`] |
 //!
 //! Imports go downwards in that table's order of dependence: `lattice`
 //! knows only `params`; `energy`, `deposit` and `clusters` know the
@@ -21,6 +22,7 @@ pub mod deposit;
 pub mod energy;
 pub mod lattice;
 pub mod lists;
+pub mod pages;
 pub mod params;
 pub mod rates;
 pub mod rules;

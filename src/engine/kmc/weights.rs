@@ -52,6 +52,7 @@ use crate::model::rules::Physics;
 use crate::model::state::{InvariantError, State};
 use rand::RngExt;
 use std::sync::{Arc, Mutex, OnceLock};
+use strength_reduce::StrengthReducedU32;
 
 /// Which clusters roll rejection-free (their cells carry weights) and which
 /// keep attempt-based rolling (M8 allows both; only the speed differs).
@@ -177,6 +178,8 @@ impl AcceptanceTable {
 #[derive(Clone, Debug)]
 struct TileBits {
     side: usize,
+    /// `side`, for division by multiplication.
+    by_side: StrengthReducedU32,
     tiles_per_row: usize,
     words: Vec<u64>,
 }
@@ -186,6 +189,7 @@ impl TileBits {
         let tiles_per_row = side.div_ceil(8);
         TileBits {
             side,
+            by_side: StrengthReducedU32::new(side as u32),
             tiles_per_row,
             words: vec![0; tiles_per_row * tiles_per_row],
         }
@@ -193,7 +197,8 @@ impl TileBits {
 
     #[inline]
     fn index(&self, s: u32) -> (usize, u64) {
-        let (y, x) = (s as usize / self.side, s as usize % self.side);
+        let (y, x) = StrengthReducedU32::div_rem(s, self.by_side);
+        let (y, x) = (y as usize, x as usize);
         (
             (y / 8) * self.tiles_per_row + x / 8,
             1 << ((y % 8) * 8 + x % 8),
@@ -233,7 +238,20 @@ impl TileBits {
                 [(lo as usize, hi as usize), none]
             };
         }
-        let (lo, hi) = (lo.rem_euclid(l) as usize, hi.rem_euclid(l) as usize);
+        // A window narrower than the lattice that holds a site of it lies
+        // within (-l, 2l): one step of wrapping suffices (no division).
+        let wrap = |v: i32| {
+            let w = if v < 0 {
+                v + l
+            } else if v >= l {
+                v - l
+            } else {
+                v
+            };
+            debug_assert!((0..l).contains(&w), "window bound {v} on a side of {l}");
+            w
+        };
+        let (lo, hi) = (wrap(lo) as usize, wrap(hi) as usize);
         if lo <= hi {
             [(lo, hi), none]
         } else {
@@ -537,6 +555,12 @@ impl RollWeights {
     /// common case, a small cluster far from every rejection-free one, is
     /// dismissed from its bounding box and the block counts.
     pub fn touch_translated(&mut self, state: &State, moved: &[u32], from: impl Fn(u32) -> u32) {
+        // No cells recorded: the engine had no rejection-free cluster when
+        // the cluster moved (one may exist now, made by the move's merge,
+        // and its weights are computed whole), so no weight can change.
+        if moved.is_empty() {
+            return;
+        }
         let (lattice, clusters) = (&state.lattice, &state.clusters);
         let l = lattice.side() as i32;
         let (mut x0, mut x1, mut y0, mut y1) = (i32::MAX, i32::MIN, i32::MAX, i32::MIN);
