@@ -55,10 +55,14 @@ pub struct SizeClasses {
     classes: Vec<Class>,
     /// Index into `classes` of the class of each key, or [`NO_CLASS`].
     class_of_key: FxHashMap<u32, u32>,
-    /// Key under which each id is filed (0 = not filed).
+    /// Key under which each id is filed (0 = not filed); empty until the
+    /// first id is filed (a selection that stays empty, such as the movers
+    /// of the default engine, costs nothing per id).
     filed: Vec<u32>,
     /// Position of each filed id in its class's `members`.
     slot: Vec<u32>,
+    /// The id bound `filed` and `slot` take once used.
+    ids: usize,
     /// Sum over classes, in class order, of weight * members.
     total: f64,
 }
@@ -117,6 +121,14 @@ impl SizeClasses {
         }
     }
 
+    /// Gives `filed` and `slot` their full length, once.
+    fn allocate(&mut self) {
+        if self.filed.len() < self.ids {
+            self.filed.resize(self.ids, 0);
+            self.slot.resize(self.ids, 0);
+        }
+    }
+
     /// The total summed afresh over the classes, in class order.
     fn fresh_total(&self) -> f64 {
         self.classes
@@ -126,7 +138,7 @@ impl SizeClasses {
     }
 
     fn remove(&mut self, id: u32) {
-        let old = self.filed[id as usize];
+        let old = self.filed.get(id as usize).copied().unwrap_or(0);
         if old == 0 {
             return;
         }
@@ -166,6 +178,7 @@ impl SizeClasses {
         weight: impl Fn(usize) -> f64,
     ) -> Result<SizeClasses, PartsError> {
         let mut sel = SizeClasses::with_capacity(ids, keys);
+        sel.allocate();
         for (key, members) in parts {
             if members.is_empty() {
                 return Err(PartsError::Empty(key));
@@ -211,19 +224,21 @@ impl Selection for SizeClasses {
         SizeClasses {
             classes: Vec::new(),
             class_of_key: FxHashMap::default(),
-            filed: vec![0; ids],
-            slot: vec![0; ids],
+            filed: Vec::new(),
+            slot: Vec::new(),
+            ids,
             total: 0.0,
         }
     }
 
     fn update(&mut self, id: u32, key: usize, weight: f64) {
         let filed = weight > 0.0 && key != 0;
-        if filed && self.filed[id as usize] as usize == key {
+        if filed && self.key_of(id) == Some(key) {
             return;
         }
         self.remove(id);
         if filed {
+            self.allocate();
             let next = self.classes.len() as u32;
             let c = *self.class_of_key.entry(key as u32).or_insert(next) as usize;
             if c == next as usize {

@@ -37,8 +37,16 @@ impl SumTree {
 
     /// A tree over `weights` (item i weighs `weights[i]`), built bottom-up.
     pub fn from_weights(weights: &[f64]) -> SumTree {
-        let mut t = SumTree::new(weights.len());
-        t.nodes[t.leaves..t.leaves + weights.len()].copy_from_slice(weights);
+        SumTree::from_fn(weights.len(), |i| weights[i])
+    }
+
+    /// A tree over `len` items, item i weighing `weight(i)` (called once per
+    /// item, in order), built bottom-up without a copy of the weights.
+    pub fn from_fn(len: usize, mut weight: impl FnMut(usize) -> f64) -> SumTree {
+        let mut t = SumTree::new(len);
+        for i in 0..len {
+            t.nodes[t.leaves + i] = weight(i);
+        }
         for i in (1..t.leaves).rev() {
             t.nodes[i] = t.nodes[2 * i] + t.nodes[2 * i + 1];
         }

@@ -230,6 +230,9 @@ impl Clusters {
             c.members.push(&cells);
             c.alive.insert(id);
         }
+        // About 0.75 clusters per cell at density 0.05: return the rest.
+        c.members.shrink_to_fit();
+        c.alive.shrink_to_fit();
         c
     }
 

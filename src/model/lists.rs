@@ -13,7 +13,8 @@
 //!
 //! Cost: `get` and `len` O(1); `append` amortised O(cells appended) (a list
 //! that outgrows its room moves to the arena's end with twice the room; the
-//! arena is compacted, in id order, once holes make up half of it).
+//! arena grows by a quarter at a time and is compacted, in id order, when it
+//! is full and holes make up a quarter of it).
 
 use serde::de::{SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -66,6 +67,13 @@ impl Lists {
         self.spans[id as usize].len as usize
     }
 
+    /// Gives back the memory reserved for ids and entries beyond those in
+    /// use (after a bulk build whose final count was not known).
+    pub fn shrink_to_fit(&mut self) {
+        self.spans.shrink_to_fit();
+        self.arena.shrink_to_fit();
+    }
+
     /// Adds a new id whose list is `items` (exactly its room); returns the id.
     pub fn push(&mut self, items: &[u32]) -> u32 {
         let id = self.spans.len() as u32;
@@ -103,13 +111,19 @@ impl Lists {
         let room = need.max(2 * span.room).max(4);
         if (span.start + span.room) as usize == self.arena.len() {
             // The last list grows in place.
+            let grow = (span.start + room) as usize - self.arena.len();
+            self.reserve(grow);
             self.arena.resize((span.start + room) as usize, 0);
             self.spans[id as usize].room = room;
             return;
         }
-        if 2 * self.holes > self.arena.len() {
-            self.compact();
+        if self.arena.len() + room as usize > self.arena.capacity()
+            && 4 * self.holes > self.arena.len()
+        {
+            // Reuse the holes before asking for more memory.
+            self.compact(room as usize);
         }
+        self.reserve(room as usize);
         let span = self.spans[id as usize];
         let start = self.arena.len() as u32;
         self.arena
@@ -123,10 +137,20 @@ impl Lists {
         };
     }
 
+    /// Room for `extra` more entries, growing the arena by a quarter (not
+    /// Vec's doubling): with compaction at a quarter of holes the arena
+    /// stays within about 1.7 times the cells it holds.
+    fn reserve(&mut self, extra: usize) {
+        if self.arena.len() + extra > self.arena.capacity() {
+            self.arena.reserve_exact(extra.max(self.arena.len() / 4));
+        }
+    }
+
     /// Rewrites the arena without holes, lists in id order, each with its
-    /// room.
-    fn compact(&mut self) {
-        let mut arena = Vec::with_capacity(self.arena.len() - self.holes);
+    /// room, leaving space for `extra` more entries and a quarter more.
+    fn compact(&mut self, extra: usize) {
+        let live = self.arena.len() - self.holes;
+        let mut arena = Vec::with_capacity(live + extra.max(live / 4));
         for span in &mut self.spans {
             let start = arena.len() as u32;
             arena.extend_from_slice(
@@ -202,6 +226,12 @@ impl IdSet {
             ids: Vec::with_capacity(bound),
             pos: Vec::with_capacity(bound),
         }
+    }
+
+    /// Gives back the memory reserved beyond the ids in use.
+    pub fn shrink_to_fit(&mut self) {
+        self.ids.shrink_to_fit();
+        self.pos.shrink_to_fit();
     }
 
     /// Adds `id` last; false (and no change) when it is already in.

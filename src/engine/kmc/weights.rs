@@ -358,11 +358,12 @@ impl RollWeights {
             stamp: 0,
             batch: Vec::new(),
         };
-        let leaves: Vec<f64> = (0..state.clusters.cells() as u32)
-            .map(|c| w.weight::<P, R>(state, physics, c))
-            .collect();
-        debug_assert!(leaves.iter().all(|w| w.is_finite() && *w >= 0.0));
-        w.tree = SumTree::from_weights(&leaves);
+        let tree = SumTree::from_fn(state.clusters.cells(), |c| {
+            let weight = w.weight::<P, R>(state, physics, c as u32);
+            debug_assert!(weight.is_finite() && weight >= 0.0);
+            weight
+        });
+        w.tree = tree;
         for &id in state.clusters.alive() {
             if R::weighted(physics, state.clusters.size(id)) {
                 for &c in state.clusters.members(id) {
