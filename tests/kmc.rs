@@ -449,12 +449,18 @@ fn small_systems() -> impl Strategy<Value = (Params, u64)> {
         )
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig {
+/// The proptest settings of both engines' bookkeeping checks: 96 small
+/// systems each, no failure files.
+fn bookkeeping_config() -> ProptestConfig {
+    ProptestConfig {
         cases: 96,
         failure_persistence: None,
         ..ProptestConfig::default()
-    })]
+    }
+}
+
+proptest! {
+    #![proptest_config(bookkeeping_config())]
     /// After every event of the default `kmc`, every rejection-free weight,
     /// the sum tree, the bitmap of weighted sites and both cluster groups
     /// equal a recomputation from scratch, bit for bit (the check of
@@ -508,11 +514,7 @@ fn check_catalogue(kmc: &KmcAttempts, state: &State) -> Result<(), TestCaseError
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: 96,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    })]
+    #![proptest_config(bookkeeping_config())]
     /// After every event of `kmc-attempts` the maintained total rate and the
     /// size filing equal a recomputation from scratch, on random small
     /// systems.

@@ -43,8 +43,10 @@ pub fn deposit<R: Rng + ?Sized>(
             // the permutation kept sparse: `moved[j]` is the entry at
             // position j where it differs from j. Memory O(n0), not O(L^2);
             // the same draws and sites as a shuffle of the full array.
+            // At most n0 entries: one per step, each removed when its
+            // position is reached.
             let mut moved: FxHashMap<u32, u32> = FxHashMap::default();
-            moved.reserve(2 * n0);
+            moved.reserve(n0);
             let mut placed = Vec::with_capacity(n0);
             for i in 0..n0 as u32 {
                 let j = rng.random_range(i as usize..sites) as u32;

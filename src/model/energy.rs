@@ -256,11 +256,7 @@ impl EnergyField {
         lattice: &Lattice,
         occupied: impl IntoIterator<Item = u32>,
     ) -> EnergyField {
-        let mut fresh = EnergyField::new(lattice, self.neighbourhood, self.eps);
-        for s in occupied {
-            fresh.add(lattice, s);
-        }
-        fresh
+        EnergyField::from_occupied(lattice, self.neighbourhood, self.eps, occupied)
     }
 }
 

@@ -111,9 +111,7 @@ impl Lattice {
     /// The Moore neighbour of `s` in direction `d` (index into [`DIRS`]).
     #[inline]
     pub fn neighbour(&self, s: u32, d: usize) -> Option<u32> {
-        let (x, y) = self.xy(s);
-        let l = self.l as i32;
-        if x > 0 && y > 0 && x < l - 1 && y < l - 1 {
+        if self.interior(s) {
             Some((s as i32 + self.steps[d]) as u32)
         } else {
             let (dx, dy) = DIRS[d];
@@ -126,13 +124,20 @@ impl Lattice {
     /// fixed step.
     #[inline]
     pub fn moore_row(&self, s: u32) -> [u32; 8] {
-        let (x, y) = self.xy(s);
-        let l = self.l as i32;
-        if x > 0 && y > 0 && x < l - 1 && y < l - 1 {
+        if self.interior(s) {
             self.steps.map(|step| (s as i32 + step) as u32)
         } else {
             self.edge_row(s)
         }
+    }
+
+    /// Whether `s` is off every edge, so that its Moore neighbours are `s`
+    /// plus the fixed steps (on either boundary).
+    #[inline]
+    fn interior(&self, s: u32) -> bool {
+        let (x, y) = self.xy(s);
+        let l = self.l as i32;
+        x > 0 && y > 0 && x < l - 1 && y < l - 1
     }
 
     /// [`Lattice::moore_row`] as options (`None` outside a walled lattice).

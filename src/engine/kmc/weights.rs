@@ -44,7 +44,7 @@ use super::super::SimRng;
 use super::super::tree::SumTree;
 use crate::model::clusters::NONE;
 use crate::model::energy::EnergyField;
-use crate::model::lattice::{DIRS, NO_SITE};
+use crate::model::lattice::{DIRS, Lattice, NO_SITE};
 use crate::model::params::Boundary;
 use crate::model::params::Neighbourhood;
 use crate::model::rates::acceptance;
@@ -52,7 +52,6 @@ use crate::model::rules::Physics;
 use crate::model::state::{InvariantError, State};
 use rand::RngExt;
 use std::sync::{Arc, Mutex, OnceLock};
-use strength_reduce::StrengthReducedU32;
 
 /// Which clusters roll rejection-free (their cells carry weights) and which
 /// keep attempt-based rolling (M8 allows both; only the speed differs).
@@ -177,19 +176,20 @@ impl AcceptanceTable {
 /// rejection-free cluster, costs a few word loads.
 #[derive(Clone, Debug)]
 struct TileBits {
+    /// The lattice's geometry (a few bytes: its site arithmetic).
+    lattice: Lattice,
     side: usize,
-    /// `side`, for division by multiplication.
-    by_side: StrengthReducedU32,
     tiles_per_row: usize,
     words: Vec<u64>,
 }
 
 impl TileBits {
-    fn new(side: usize) -> TileBits {
+    fn new(lattice: &Lattice) -> TileBits {
+        let side = lattice.side();
         let tiles_per_row = side.div_ceil(8);
         TileBits {
+            lattice: lattice.clone(),
             side,
-            by_side: StrengthReducedU32::new(side as u32),
             tiles_per_row,
             words: vec![0; tiles_per_row * tiles_per_row],
         }
@@ -197,8 +197,8 @@ impl TileBits {
 
     #[inline]
     fn index(&self, s: u32) -> (usize, u64) {
-        let (y, x) = StrengthReducedU32::div_rem(s, self.by_side);
-        let (y, x) = (y as usize, x as usize);
+        let (x, y) = self.lattice.xy(s);
+        let (x, y) = (x as usize, y as usize);
         (
             (y / 8) * self.tiles_per_row + x / 8,
             1 << ((y % 8) * 8 + x % 8),
@@ -352,7 +352,7 @@ impl RollWeights {
             table,
             own,
             radius: energy.reach() + 1,
-            sites: TileBits::new(state.lattice.side()),
+            sites: TileBits::new(&state.lattice),
             dirty: Vec::new(),
             mark: vec![0; state.clusters.cells()],
             stamp: 0,
