@@ -1,12 +1,21 @@
 //! The binding energy of docs/model.md M3, kept as an incremental field.
 //!
-//! For every site `x` the field stores `count[x][k]`: how many cells lie in
+//! For every site `x` the field knows `count[x][k]`: how many cells lie in
 //! neighbour class k (k = 0, 1, 2 for eps1, eps2, eps3) of `x`, the cell at
 //! `x` itself excluded. A cell at `x` then has energy
 //! `E(x) = -(eps1*n1 + eps2*n2 + eps3*n3)` read in O(1), and the dE of a
 //! rolling move (M7) is an O(1) lookup too. Counts are integers, so the field
 //! never drifts. The total pair energy is kept as integer pair counts per
 //! class (`pairs[k]`), so `total()` is exact as well.
+//!
+//! The three counts of a site are stored as one 16-bit *key*, the digits of
+//! a mixed-radix number: key = sum_k KEY_STRIDES[k] * count[k]
+//! ([`KEY_STRIDES`]). A cell arriving adds the stride of its class to the
+//! key of every kernel site, so the field is a sum like the counts it
+//! packs; it takes 2 bytes per site instead of 3, and the difference of two
+//! keys is the key of the difference of the counts (each digit in -25..=25),
+//! which the event-driven engine uses as an index into a table of
+//! acceptances without unpacking.
 //!
 //! Sign convention: energies are negative for bound cells; dE = En - E0 and a
 //! move with dE <= 0 is always accepted.
@@ -16,6 +25,27 @@
 
 use super::lattice::Lattice;
 use super::params::{Boundary, Neighbourhood};
+
+/// Place values of the three counts in a key. The radices of the two lower
+/// digits, 35 and 51, hold a difference of two counts plus or minus one in
+/// every class (-17..=17 for class 1, at most 16 cells; -25..=25 for class
+/// 2, at most 24); the largest key, 8 * 1785 + 16 * 51 + 24 = 15 120, fits
+/// 16 bits.
+pub const KEY_STRIDES: [i32; 3] = [35 * 51, 51, 1];
+
+/// The key of counts `c` (see the module docs).
+#[inline]
+pub fn key_of(c: [u8; 3]) -> u16 {
+    (KEY_STRIDES[0] * i32::from(c[0]) + KEY_STRIDES[1] * i32::from(c[1]) + i32::from(c[2])) as u16
+}
+
+/// The counts of key `key` (see the module docs).
+#[inline]
+pub fn counts_of(key: u16) -> [u8; 3] {
+    let k = u32::from(key);
+    let (s0, s1) = (KEY_STRIDES[0] as u32, KEY_STRIDES[1] as u32);
+    [(k / s0) as u8, (k % s0 / s1) as u8, (k % s1) as u8]
+}
 
 /// Neighbour class of a displacement, or `None` beyond the third class.
 pub fn class_of(neighbourhood: Neighbourhood, dx: i32, dy: i32) -> Option<usize> {
@@ -41,12 +71,14 @@ pub struct EnergyField {
     neighbourhood: Neighbourhood,
     /// (dx, dy, class) of every kernel site.
     kernel: Vec<(i32, i32, u8)>,
-    /// The kernel as byte rows for the fast path: byte 3 * (dx + REACH) + k
-    /// of row dy + REACH is 1 when (dx, dy) is in class k, so a cell arriving
-    /// at an interior site (x, y) adds row dy + REACH to the 21 count bytes
-    /// of the 7 sites from (x - REACH, y + dy) on.
-    rows: [[u8; ROW_BYTES]; ROWS],
-    counts: Vec<[u8; 3]>,
+    /// The kernel as rows of key increments for the fast path: entry dx +
+    /// REACH of row dy + REACH is the stride of the class of (dx, dy) (0
+    /// outside the kernel), so a cell arriving at an interior site (x, y)
+    /// adds row dy + REACH to the keys of the 7 sites from (x - REACH, y +
+    /// dy) on.
+    rows: [[u16; ROWS]; ROWS],
+    /// The key of every site.
+    keys: Vec<u16>,
     pairs: [u64; 3],
 }
 
@@ -61,42 +93,42 @@ impl EnergyField {
                 }
             }
         }
-        let mut rows = [[0u8; ROW_BYTES]; ROWS];
+        let mut rows = [[0u16; ROWS]; ROWS];
         for &(dx, dy, k) in &kernel {
             let (c, r) = ((dx + REACH) as usize, (dy + REACH) as usize);
-            rows[r][3 * c + k as usize] = 1;
+            rows[r][c] = KEY_STRIDES[k as usize] as u16;
         }
         EnergyField {
             eps,
             neighbourhood,
             kernel,
             rows,
-            counts: super::pages::filled(lattice.sites(), [0; 3]),
+            keys: super::pages::filled(lattice.sites(), 0),
             pairs: [0; 3],
         }
     }
 
     /// Records a cell arriving at the (empty) site `s`.
     pub fn add(&mut self, lattice: &Lattice, s: u32) {
-        let c = self.counts[s as usize];
+        let c = counts_of(self.keys[s as usize]);
         for (pairs, &count) in self.pairs.iter_mut().zip(&c) {
             *pairs += count as u64;
         }
-        if !self.interior_rows(lattice, s, u8::wrapping_add) {
+        if !self.interior_rows(lattice, s, u16::wrapping_add) {
             for_kernel(&self.kernel, lattice, s, |site, k| {
-                self.counts[site][k] += 1
+                self.keys[site] += KEY_STRIDES[k] as u16
             });
         }
     }
 
     /// Records the cell at `s` leaving it.
     pub fn remove(&mut self, lattice: &Lattice, s: u32) {
-        if !self.interior_rows(lattice, s, u8::wrapping_sub) {
+        if !self.interior_rows(lattice, s, u16::wrapping_sub) {
             for_kernel(&self.kernel, lattice, s, |site, k| {
-                self.counts[site][k] -= 1
+                self.keys[site] -= KEY_STRIDES[k] as u16
             });
         }
-        let c = self.counts[s as usize];
+        let c = counts_of(self.keys[s as usize]);
         for (pairs, &count) in self.pairs.iter_mut().zip(&c) {
             *pairs -= count as u64;
         }
@@ -104,11 +136,12 @@ impl EnergyField {
 
     /// The fast path of `add` and `remove`: for a site at least `REACH` from
     /// every edge, applies `op` (wrapping add or subtract) to the kernel's
-    /// count bytes one row at a time (no wrapping or edge test per site; the
-    /// compiler vectorises each 21-byte row). Returns false, doing nothing,
-    /// for other sites. Counts never leave 0..=48, so wrapping never occurs.
+    /// keys one row at a time (no wrapping or edge test per site; the
+    /// compiler vectorises each row of 7 keys). Returns false, doing
+    /// nothing, for other sites. Counts never leave their classes' sizes,
+    /// so a key never wraps.
     #[inline]
-    fn interior_rows(&mut self, lattice: &Lattice, s: u32, op: impl Fn(u8, u8) -> u8) -> bool {
+    fn interior_rows(&mut self, lattice: &Lattice, s: u32, op: impl Fn(u16, u16) -> u16) -> bool {
         let l = lattice.side() as i32;
         let (x, y) = lattice.xy(s);
         if x < REACH || y < REACH || x >= l - REACH || y >= l - REACH {
@@ -117,12 +150,11 @@ impl EnergyField {
         // A local copy, so the compiler sees that patterns and counts
         // cannot overlap and vectorises the byte loop.
         let rows = self.rows;
-        let bytes = self.counts.as_flattened_mut();
         for (r, pattern) in rows.iter().enumerate() {
             let first = ((y + r as i32 - REACH) * l + x - REACH) as usize;
-            let row: &mut [u8; ROW_BYTES] = (&mut bytes[3 * first..3 * first + ROW_BYTES])
+            let row: &mut [u16; ROWS] = (&mut self.keys[first..first + ROWS])
                 .try_into()
-                .expect("a row has ROW_BYTES bytes");
+                .expect("a row has ROWS keys");
             for (b, &p) in row.iter_mut().zip(pattern) {
                 *b = op(*b, p);
             }
@@ -133,7 +165,7 @@ impl EnergyField {
     /// Energy E(x) of a cell at `s` (the cell itself not counted).
     #[inline]
     pub fn site_energy(&self, s: u32) -> f64 {
-        let c = self.counts[s as usize];
+        let c = counts_of(self.keys[s as usize]);
         -(self.eps[0] * c[0] as f64 + self.eps[1] * c[1] as f64 + self.eps[2] * c[2] as f64)
     }
 
@@ -152,7 +184,7 @@ impl EnergyField {
     pub fn roll_diff(&self, lattice: &Lattice, a: u32, s: u32) -> [i32; 3] {
         let (dx, dy) = lattice.delta(a, s);
         let own = class_of(self.neighbourhood, dx, dy);
-        let (ca, cs) = (self.counts[a as usize], self.counts[s as usize]);
+        let (ca, cs) = (self.counts_at(a), self.counts_at(s));
         std::array::from_fn(|k| ca[k] as i32 - (cs[k] as i32 - (own == Some(k)) as i32))
     }
 
@@ -171,7 +203,12 @@ impl EnergyField {
     /// excluded): class 1 of `rings`, classes 1 and 2 of `shells`. O(1).
     #[inline]
     pub fn moore_count(&self, s: u32) -> u32 {
-        let c = self.counts[s as usize];
+        let key = self.keys[s as usize];
+        if self.neighbourhood == Neighbourhood::Rings {
+            // The top digit, without the other two.
+            return u32::from(key) / KEY_STRIDES[0] as u32;
+        }
+        let c = counts_of(key);
         match self.neighbourhood {
             Neighbourhood::Rings => u32::from(c[0]),
             Neighbourhood::Shells => u32::from(c[0]) + u32::from(c[1]),
@@ -211,7 +248,7 @@ impl EnergyField {
     /// The energy-class counts (n1, n2, n3) around site `s`.
     #[inline]
     pub fn counts_at(&self, s: u32) -> [u8; 3] {
-        self.counts[s as usize]
+        counts_of(self.keys[s as usize])
     }
 
     /// Total pair energy -sum_k eps_k * pairs_k. O(1).
@@ -226,9 +263,9 @@ impl EnergyField {
         self.pairs
     }
 
-    /// The per-site class counts (for invariant checks).
-    pub fn counts(&self) -> &[[u8; 3]] {
-        &self.counts
+    /// The key of every site's class counts ([`KEY_STRIDES`]).
+    pub fn keys(&self) -> &[u16] {
+        &self.keys
     }
 
     /// The field of cells at the sites `occupied` (distinct). Given in
@@ -262,10 +299,8 @@ impl EnergyField {
 
 /// Largest |dx| or |dy| of a kernel site (3, for `rings`).
 const REACH: i32 = 3;
-/// Rows of the kernel's bounding square.
+/// Rows (and columns) of the kernel's bounding square.
 const ROWS: usize = 2 * REACH as usize + 1;
-/// Count bytes in one row of the bounding square (3 classes per site).
-const ROW_BYTES: usize = 3 * ROWS;
 
 /// Calls `f(site, class)` for every kernel site around `s` that exists.
 #[inline]
@@ -340,6 +375,26 @@ mod tests {
     }
 
     #[test]
+    fn keys_pack_every_possible_count_and_difference() {
+        for nb in [Neighbourhood::Rings, Neighbourhood::Shells] {
+            let lat = Lattice::new(9, Boundary::Periodic);
+            let sizes = EnergyField::new(&lat, nb, [1.0; 3]).class_sizes();
+            for c0 in 0..=sizes[0] as u8 {
+                for c1 in 0..=sizes[1] as u8 {
+                    for c2 in 0..=sizes[2] as u8 {
+                        assert_eq!(counts_of(key_of([c0, c1, c2])), [c0, c1, c2]);
+                    }
+                }
+            }
+            // A difference of counts plus one in any class stays within the
+            // radix of the two lower digits, so key differences are unique.
+            assert!(2 * (sizes[1] as i32 + 1) < KEY_STRIDES[0] / KEY_STRIDES[1]);
+            assert!(2 * (sizes[2] as i32 + 1) < KEY_STRIDES[1]);
+        }
+        assert!(key_of([8, 16, 24]) as i32 == 8 * KEY_STRIDES[0] + 16 * 51 + 24);
+    }
+
+    #[test]
     fn moore_count_counts_the_occupied_moore_neighbours() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
         for &boundary in &[Boundary::Periodic, Boundary::Walls] {
@@ -375,10 +430,12 @@ mod tests {
                     let mut fast = EnergyField::new(&lat, nb, [1.0; 3]);
                     fast.add(&lat, s);
                     let mut slow = EnergyField::new(&lat, nb, [1.0; 3]);
-                    for_kernel(&slow.kernel, &lat, s, |site, k| slow.counts[site][k] += 1);
-                    assert_eq!(fast.counts, slow.counts, "{nb:?} {boundary:?} site {s}");
+                    for_kernel(&slow.kernel, &lat, s, |site, k| {
+                        slow.keys[site] += KEY_STRIDES[k] as u16
+                    });
+                    assert_eq!(fast.keys, slow.keys, "{nb:?} {boundary:?} site {s}");
                     fast.remove(&lat, s);
-                    assert!(fast.counts.iter().all(|c| *c == [0; 3]));
+                    assert!(fast.keys.iter().all(|&c| c == 0));
                 }
             }
         }

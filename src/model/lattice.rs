@@ -131,6 +131,18 @@ impl Lattice {
         }
     }
 
+    /// [`Lattice::moore_row`] of site `s` at coordinates (`x`, `y`), known
+    /// to the caller (no division).
+    #[inline]
+    pub fn moore_row_xy(&self, s: u32, x: i32, y: i32) -> [u32; 8] {
+        let l = self.l as i32;
+        if x > 0 && y > 0 && x < l - 1 && y < l - 1 {
+            self.steps.map(|step| (s as i32 + step) as u32)
+        } else {
+            self.edge_row(s)
+        }
+    }
+
     /// Whether `s` is off every edge, so that its Moore neighbours are `s`
     /// plus the fixed steps (on either boundary).
     #[inline]

@@ -53,7 +53,19 @@ pub trait Physics: Clone + std::fmt::Debug + Send + Sync {
     /// target makes it `acceptances / empty`.
     #[inline]
     fn roll_weight(&self, empty: usize, acceptances: f64) -> f64 {
-        acceptances / empty as f64
+        /// 1/k for k = 0..=8 (a multiplication instead of a division).
+        const INVERSE: [f64; 9] = [
+            0.0,
+            1.0,
+            1.0 / 2.0,
+            1.0 / 3.0,
+            1.0 / 4.0,
+            1.0 / 5.0,
+            1.0 / 6.0,
+            1.0 / 7.0,
+            1.0 / 8.0,
+        ];
+        acceptances * INVERSE[empty]
     }
 
     /// Unconditional rolling probability p_roll(n) = (1 - p_move) P_r (M8).

@@ -209,14 +209,14 @@ impl State {
         }
         // The energy field equals a rebuild.
         let fresh = self.energy.rebuilt(lat, sites.iter().copied());
-        if fresh.counts() != self.energy.counts() {
+        if fresh.keys() != self.energy.keys() {
             let s = (0..lat.sites())
-                .find(|&s| fresh.counts()[s] != self.energy.counts()[s])
-                .unwrap_or(0);
+                .find(|&s| fresh.keys()[s] != self.energy.keys()[s])
+                .unwrap_or(0) as u32;
             return fail(format!(
                 "energy field at site {s}: {:?}, recomputed {:?}",
-                self.energy.counts()[s],
-                fresh.counts()[s]
+                self.energy.counts_at(s),
+                fresh.counts_at(s)
             ));
         }
         if fresh.pairs() != self.energy.pairs() {

@@ -43,7 +43,7 @@
 use super::super::SimRng;
 use super::super::tree::SumTree;
 use crate::model::clusters::NONE;
-use crate::model::energy::EnergyField;
+use crate::model::energy::{EnergyField, KEY_STRIDES, key_of};
 use crate::model::lattice::{DIRS, Lattice, NO_SITE};
 use crate::model::params::Boundary;
 use crate::model::params::Neighbourhood;
@@ -101,36 +101,35 @@ impl Rolling for AllRolling {
 /// min(1, exp(-dE)) at every energy difference a roll can have: dE depends
 /// on the state only through the integers d_k of
 /// [`EnergyField::roll_diff`], each within the size of its class. The table
-/// is indexed linearly: d = (d0, d1, d2) sits at sum_k stride_k (d_k +
-/// size_k), so the index of a move splits into a part of the cell's site, a
-/// part of the target's and a part of the direction ([`Self::key`]).
+/// is indexed by the key of d + (9, 17, 25) in the field's mixed radix
+/// ([`KEY_STRIDES`]): d_k runs one past its class size on either side, so
+/// the key of the cell's site minus the key of any neighbour plus the key of
+/// the cell's own contribution is an index, and a weight reads it from the
+/// two sites' keys and the direction without unpacking counts.
 #[derive(Clone, Debug)]
 struct AcceptanceTable {
-    /// Index strides of the three classes.
-    strides: [i32; 3],
     /// Index of d = 0.
     zero: i32,
     values: Vec<f64>,
 }
 
+/// The offsets of d in the table: one past the largest class sizes (8, 16,
+/// 24, of `rings`).
+const TABLE_REACH: [i32; 3] = [9, 17, 25];
+
 impl AcceptanceTable {
     fn new(energy: &EnergyField) -> AcceptanceTable {
-        let sizes = energy.class_sizes().map(|s| s as i32);
-        let strides = [(2 * sizes[1] + 1) * (2 * sizes[2] + 1), 2 * sizes[2] + 1, 1];
-        let zero = strides[0] * sizes[0] + strides[1] * sizes[1] + sizes[2];
-        let mut values = Vec::new();
-        for d0 in -sizes[0]..=sizes[0] {
-            for d1 in -sizes[1]..=sizes[1] {
-                for d2 in -sizes[2]..=sizes[2] {
+        let [r0, r1, r2] = TABLE_REACH;
+        let zero = KEY_STRIDES[0] * r0 + KEY_STRIDES[1] * r1 + r2;
+        let mut values = Vec::with_capacity((2 * r0 as usize + 1) * KEY_STRIDES[0] as usize);
+        for d0 in -r0..=r0 {
+            for d1 in -r1..=r1 {
+                for d2 in -r2..=r2 {
                     values.push(acceptance(energy.de_of([d0, d1, d2])));
                 }
             }
         }
-        AcceptanceTable {
-            strides,
-            zero,
-            values,
-        }
+        AcceptanceTable { zero, values }
     }
 
     /// The table of `energy`'s weights and neighbourhood, built once per
@@ -153,12 +152,6 @@ impl AcceptanceTable {
         }
         cache.push((key, Arc::clone(&table)));
         table
-    }
-
-    /// sum_k stride_k v_k.
-    #[inline]
-    fn key(&self, v: [i32; 3]) -> i32 {
-        self.strides[0] * v[0] + self.strides[1] * v[1] + v[2]
     }
 
     /// The acceptance of d = cell - target + own, given their keys.
@@ -259,14 +252,15 @@ impl TileBits {
         }
     }
 
-    /// Calls `f(site)` for every marked site in the window of unwrapped
-    /// columns `x_lo..=x_hi` and rows `y_lo..=y_hi`, each site once.
+    /// Calls `f(site, x, y)` for every marked site in the window of
+    /// unwrapped columns `x_lo..=x_hi` and rows `y_lo..=y_hi`, each site
+    /// once, with its (wrapped) coordinates.
     #[inline]
     fn for_each_in(
         &self,
         [x_lo, x_hi, y_lo, y_hi]: [i32; 4],
         periodic: bool,
-        mut f: impl FnMut(u32),
+        mut f: impl FnMut(u32, i32, i32),
     ) {
         let xs = self.ranges(x_lo, x_hi, periodic);
         let ys = self.ranges(y_lo, y_hi, periodic);
@@ -292,7 +286,7 @@ impl TileBits {
                         while bits != 0 {
                             let b = bits.trailing_zeros() as usize;
                             let (y, x) = (ty * 8 + b / 8, tx * 8 + b % 8);
-                            f((y * self.side + x) as u32);
+                            f((y * self.side + x) as u32, x as i32, y as i32);
                             bits &= bits - 1;
                         }
                     }
@@ -345,7 +339,7 @@ impl RollWeights {
             if let Some(k) = crate::model::energy::class_of(state.params.neighbourhood, dx, dy) {
                 o[k] = 1;
             }
-            table.key(o)
+            i32::from(key_of(o))
         });
         let mut w = RollWeights {
             tree: SumTree::new(0),
@@ -385,37 +379,74 @@ impl RollWeights {
         let clusters = &state.clusters;
         let n = clusters.size(clusters.cluster_of(c));
         match factor::<P, R>(physics, n) {
-            Some(f) => self.cell_weight(state, physics, f, c),
+            Some(f) => self.site_weight(state, physics, f, clusters.site_of(c)),
             None => 0.0,
         }
     }
 
-    /// The weight of cell `c` of a rejection-free cluster whose factor
-    /// p_roll(n)/n is `factor`.
+    /// The weight of the cell at site `a`, of a rejection-free cluster whose
+    /// factor p_roll(n)/n is `factor`.
     #[inline]
-    fn cell_weight<P: Physics>(&self, state: &State, physics: &P, factor: f64, c: u32) -> f64 {
+    fn site_weight<P: Physics>(&self, state: &State, physics: &P, factor: f64, a: u32) -> f64 {
+        let (x, y) = state.lattice.xy(a);
+        self.site_weight_xy(state, physics, factor, a, x, y)
+    }
+
+    /// [`Self::site_weight`] of site `a` at coordinates (`x`, `y`).
+    #[inline]
+    fn site_weight_xy<P: Physics>(
+        &self,
+        state: &State,
+        physics: &P,
+        factor: f64,
+        a: u32,
+        x: i32,
+        y: i32,
+    ) -> f64 {
         // Eight occupied Moore neighbours (read from the energy field's
         // counts in one load): no target, weight 0, without the ring scan.
         // Most cells of a compact cluster are such interior cells.
-        if state.energy.moore_count(state.clusters.site_of(c)) == 8 {
+        if state.energy.moore_count(a) == 8 {
             return 0.0;
         }
-        let (empty, sum) = self.acceptances(state, c, |_, _| {});
+        let ring = state.lattice.moore_row_xy(a, x, y);
+        let (empty, sum) = if ring.contains(&NO_SITE) {
+            self.acceptances(state, a, |_, _| {})
+        } else {
+            self.acceptances_all(state, a, ring)
+        };
         if empty == 0 {
             return 0.0;
         }
         factor * physics.roll_weight(empty, sum)
     }
 
-    /// The number of empty neighbours of cell `c` and the sum of the
-    /// acceptances of the moves to them, in direction order; `each` sees
-    /// every (target, acceptance).
+    /// [`Self::acceptances`] of a site whose eight neighbours are all on the
+    /// lattice (no wall check).
     #[inline]
-    fn acceptances(&self, state: &State, c: u32, mut each: impl FnMut(u32, f64)) -> (usize, f64) {
+    fn acceptances_all(&self, state: &State, a: u32, ring: [u32; 8]) -> (usize, f64) {
+        let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
+        let (zero, values) = (self.table.zero, &self.table.values[..]);
+        let base = zero + i32::from(keys[a as usize]);
+        let mut empty = 0;
+        let mut sum = 0.0;
+        for (&s, &own) in ring.iter().zip(&self.own) {
+            if cells[s as usize] == NONE {
+                sum += values[(base + own - i32::from(keys[s as usize])) as usize];
+                empty += 1;
+            }
+        }
+        (empty, sum)
+    }
+
+    /// The number of empty neighbours of the cell at site `a` and the sum of
+    /// the acceptances of the moves to them, in direction order; `each`
+    /// sees every (target, acceptance).
+    #[inline]
+    fn acceptances(&self, state: &State, a: u32, mut each: impl FnMut(u32, f64)) -> (usize, f64) {
         let (lattice, clusters, energy) = (&state.lattice, &state.clusters, &state.energy);
-        let (cells, counts) = (clusters.site_cells(), energy.counts());
-        let a = clusters.site_of(c);
-        let at_cell = self.table.key(counts[a as usize].map(i32::from));
+        let (cells, keys) = (clusters.site_cells(), energy.keys());
+        let at_cell = i32::from(keys[a as usize]);
         let ring = lattice.moore_row(a);
         let mut empty = 0;
         let mut sum = 0.0;
@@ -423,8 +454,7 @@ impl RollWeights {
             if s == NO_SITE || cells[s as usize] != NONE {
                 continue;
             }
-            let at_target = self.table.key(counts[s as usize].map(i32::from));
-            let acc = self.table.get(at_cell, at_target, own);
+            let acc = self.table.get(at_cell, i32::from(keys[s as usize]), own);
             empty += 1;
             sum += acc;
             each(s, acc);
@@ -438,7 +468,7 @@ impl RollWeights {
         let c = self.tree.find(u)? as u32;
         let mut targets = [(0u32, 0.0f64); 8];
         let mut k = 0;
-        let (_, sum) = self.acceptances(state, c, |s, acc| {
+        let (_, sum) = self.acceptances(state, state.clusters.site_of(c), |s, acc| {
             targets[k] = (s, acc);
             k += 1;
         });
@@ -463,9 +493,15 @@ impl RollWeights {
     fn window(&self, lattice: &crate::model::lattice::Lattice, a: u32, b: u32) -> [i32; 4] {
         let r = self.radius;
         let (ax, ay) = lattice.xy(a);
-        // Displacement of b from a, minimal image (|d| <= 1 across a
-        // periodic seam too).
-        let (dx, dy) = lattice.delta(a, b);
+        let (bx, by) = lattice.xy(b);
+        // Displacement of b from a, minimal image: b is a or a neighbour,
+        // so |d| <= 1, and a difference beyond 1 crossed a periodic seam.
+        let unseam = |d: i32| match d {
+            2.. => -1,
+            ..=-2 => 1,
+            d => d,
+        };
+        let (dx, dy) = (unseam(bx - ax), unseam(by - ay));
         [
             ax + dx.min(0) - r,
             ax + dx.max(0) + r,
@@ -500,7 +536,7 @@ impl RollWeights {
         let mut changed = std::mem::take(&mut self.batch);
         changed.clear();
         let this = &*self;
-        this.sites.for_each_in(window, periodic, |s| {
+        this.sites.for_each_in(window, periodic, |s, x, y| {
             let c = cells[s as usize];
             let id = clusters.cluster_of(c);
             let f = match last {
@@ -511,7 +547,7 @@ impl RollWeights {
                     f
                 }
             };
-            let w = f.map_or(0.0, |f| this.cell_weight(state, physics, f, c));
+            let w = f.map_or(0.0, |f| this.site_weight_xy(state, physics, f, s, x, y));
             if w.to_bits() != this.tree.get(c as usize).to_bits() {
                 changed.push((c as usize, w));
             }
@@ -540,7 +576,7 @@ impl RollWeights {
         let cells = state.clusters.site_cells();
         let (sites, mark, dirty) = (&self.sites, &mut self.mark, &mut self.dirty);
         let stamp = self.stamp.wrapping_add(1);
-        sites.for_each_in(window, periodic, |s| {
+        sites.for_each_in(window, periodic, |s, _, _| {
             let c = cells[s as usize];
             let m = &mut mark[c as usize];
             if *m != stamp {
@@ -636,7 +672,9 @@ impl RollWeights {
                     f
                 }
             };
-            let w = f.map_or(0.0, |f| self.cell_weight(state, physics, f, c));
+            let w = f.map_or(0.0, |f| {
+                self.site_weight(state, physics, f, state.clusters.site_of(c))
+            });
             if w.to_bits() != self.tree.get(c as usize).to_bits() {
                 batch.push((c as usize, w));
             }
