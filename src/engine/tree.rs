@@ -1,33 +1,61 @@
 //! [`SumTree`]: items with individual weights, picked with probability
 //! proportional to weight. Knows no physics.
 //!
-//! A complete binary tree over a power-of-two number of leaves, stored as an
-//! array (node i has children 2i and 2i+1, the root is node 1). Every inner
-//! node is *recomputed* from its two children whenever a leaf below it
-//! changes, never incremented, so the tree is a pure function of its leaves:
-//! no drift, and a tree rebuilt from the same leaves (a checkpoint) has the
-//! same bits and makes the same picks.
+//! The weights sit in blocks of 8 (one cache line each, the last block
+//! padded with zeros), and a complete binary tree over the blocks' sums is
+//! stored as an array (node i has children 2i and 2i+1, the root is node
+//! 1). A block's sum is always *recomputed* from its 8 weights in one fixed
+//! order ([`block_sum`]), and every inner node from its two children, never
+//! incremented, so the tree is a pure function of its leaves: no drift, and
+//! a tree rebuilt from the same leaves (a checkpoint) has the same bits and
+//! makes the same picks.
 //!
-//! Costs: setting one leaf O(log n); [`SumTree::set_many`] recomputes each
-//! touched inner node once, O(k log(n / k) + k) for k leaves; a pick descends
-//! from the root, O(log n).
+//! Against a binary tree over the items themselves: about 10 to 12 bytes
+//! per item instead of 16 to 32 (the padding to a power of two is paid on
+//! an eighth of the items), three levels fewer, and a pick ends with one
+//! cache line scanned without a branch per entry. Summing a block right
+//! after writing one of its entries reads the entries one at a time
+//! ([`read_each`]).
+//!
+//! Costs: setting one weight O(log(n / 8)); [`SumTree::set_many`]
+//! recomputes each touched block and inner node once; a pick descends from
+//! the root, O(log(n / 8)), then scans one block.
+
+/// The entries of one block.
+const BLOCK: usize = 8;
+
+/// Eight weights on one cache line.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+struct Block([f64; BLOCK]);
+
+/// The sum of a block in the tree's fixed order:
+/// ((b0 + b1) + (b2 + b3)) + ((b4 + b5) + (b6 + b7)).
+#[inline]
+fn block_sum(b: &[f64; BLOCK]) -> f64 {
+    ((b[0] + b[1]) + (b[2] + b[3])) + ((b[4] + b[5]) + (b[6] + b[7]))
+}
 
 /// Weighted items `0..len` (see the module docs).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SumTree {
-    /// `nodes[leaves + i]` is the weight of item i; `nodes[1]` the total.
+    /// Item i is entry i % 8 of block i / 8.
+    blocks: Vec<Block>,
+    /// `nodes[leaves + b]` is the sum of block b; `nodes[1]` the total.
     nodes: Vec<f64>,
     leaves: usize,
     len: usize,
-    /// Scratch for [`SumTree::set_many`]: parents still to recompute.
+    /// Scratch for [`SumTree::set_many`]: blocks and parents still to sum.
     pending: Vec<usize>,
 }
 
 impl SumTree {
     /// `len` items of weight 0.
     pub fn new(len: usize) -> SumTree {
-        let leaves = len.max(1).next_power_of_two();
+        let blocks = len.div_ceil(BLOCK).max(1);
+        let leaves = blocks.next_power_of_two();
         SumTree {
+            blocks: vec![Block::default(); blocks],
             nodes: vec![0.0; 2 * leaves],
             leaves,
             len,
@@ -45,7 +73,10 @@ impl SumTree {
     pub fn from_fn(len: usize, mut weight: impl FnMut(usize) -> f64) -> SumTree {
         let mut t = SumTree::new(len);
         for i in 0..len {
-            t.nodes[t.leaves + i] = weight(i);
+            t.blocks[i / BLOCK].0[i % BLOCK] = weight(i);
+        }
+        for (b, block) in t.blocks.iter().enumerate() {
+            t.nodes[t.leaves + b] = block_sum(&block.0);
         }
         for i in (1..t.leaves).rev() {
             t.nodes[i] = t.nodes[2 * i] + t.nodes[2 * i + 1];
@@ -66,7 +97,7 @@ impl SumTree {
     /// Weight of item `i`.
     #[inline]
     pub fn get(&self, i: usize) -> f64 {
-        self.nodes[self.leaves + i]
+        self.blocks[i / BLOCK].0[i % BLOCK]
     }
 
     /// Sum of all weights (the root).
@@ -75,10 +106,14 @@ impl SumTree {
         self.nodes[1]
     }
 
-    /// Sets the weight of item `i` and recomputes its ancestors.
+    /// Sets the weight of item `i` and recomputes the sums above it.
     pub fn set(&mut self, i: usize, w: f64) {
-        let mut n = self.leaves + i;
-        self.nodes[n] = w;
+        let (b, r) = (i / BLOCK, i % BLOCK);
+        let block = &mut self.blocks[b].0;
+        block[r] = w;
+        let with = read_each(block);
+        let mut n = self.leaves + b;
+        self.nodes[n] = block_sum(&with);
         // Floating-point addition is commutative, so node + sibling is the
         // parent's left + right, bit for bit.
         while n > 1 {
@@ -88,15 +123,20 @@ impl SumTree {
         }
     }
 
-    /// Sets several leaves, then recomputes every ancestor of them once,
-    /// level by level.
+    /// Sets several leaves, then recomputes every block sum and inner node
+    /// above them once, level by level.
     pub fn set_many(&mut self, items: impl IntoIterator<Item = (usize, f64)>) {
         let mut pending = std::mem::take(&mut self.pending);
         pending.clear();
         for (i, w) in items {
-            let n = self.leaves + i;
-            self.nodes[n] = w;
-            pending.push(n / 2);
+            self.blocks[i / BLOCK].0[i % BLOCK] = w;
+            pending.push(i / BLOCK);
+        }
+        pending.sort_unstable();
+        pending.dedup();
+        for b in pending.iter_mut() {
+            self.nodes[self.leaves + *b] = block_sum(&read_each(&self.blocks[*b].0));
+            *b = (self.leaves + *b) / 2;
         }
         while !pending.is_empty() {
             pending.sort_unstable();
@@ -131,16 +171,55 @@ impl SumTree {
                 n = 2 * n + 1;
             }
         }
-        Some(n - self.leaves)
+        let b = n - self.leaves;
+        Some(b * BLOCK + choose(&self.blocks[b].0, u))
     }
 
-    /// Whether every inner node equals the sum of its children, bit for bit
-    /// (checks). Returns the first node that does not.
+    /// Whether every block sum and inner node equals the sum of its block
+    /// or children, bit for bit (checks). Returns the first node that does
+    /// not.
     pub fn first_stale_node(&self) -> Option<usize> {
-        (1..self.leaves).find(|&i| {
-            self.nodes[i].to_bits() != (self.nodes[2 * i] + self.nodes[2 * i + 1]).to_bits()
+        let stale_block = (0..self.leaves).find(|&b| {
+            let sum = self.blocks.get(b).map_or(0.0, |block| block_sum(&block.0));
+            self.nodes[self.leaves + b].to_bits() != sum.to_bits()
+        });
+        stale_block.map(|b| self.leaves + b).or_else(|| {
+            (1..self.leaves).find(|&i| {
+                self.nodes[i].to_bits() != (self.nodes[2 * i] + self.nodes[2 * i + 1]).to_bits()
+            })
         })
     }
+}
+
+/// The entries of `block`, read one at a time. A block is summed right
+/// after one of its entries was written; read two or four entries at once,
+/// as the compiler otherwise would, a read that overlaps the narrower write
+/// still in flight waits until the write reaches the cache (it cannot be
+/// forwarded), which made setting a weight three times slower. A volatile
+/// read is never merged with its neighbours.
+#[inline]
+fn read_each(block: &[f64; BLOCK]) -> [f64; BLOCK] {
+    // SAFETY: every `&block[t]` is a valid, aligned, initialised f64 of a
+    // live borrow; a volatile read of it is an ordinary read.
+    std::array::from_fn(|t| unsafe { std::ptr::read_volatile(&block[t]) })
+}
+
+/// The entry of a block at cumulative weight `u`: the last entry c whose
+/// prefix sum P_c (pairwise, three additions deep) is at most `u`, counted
+/// without a branch per entry (the prefix sums do not decrease, the weights
+/// being non-negative). When that entry weighs 0 (`u` at or past the
+/// block's sum, by rounding), the last entry of positive weight takes it.
+#[inline]
+fn choose(w: &[f64; BLOCK], u: f64) -> usize {
+    let p2 = w[0] + w[1];
+    let p4 = p2 + (w[2] + w[3]);
+    let p6 = p4 + (w[4] + w[5]);
+    let prefix = [w[0], p2, p2 + w[2], p4, p4 + w[4], p6, p6 + w[6]];
+    let c = prefix.iter().map(|&p| usize::from(p <= u)).sum::<usize>();
+    if w[c] > 0.0 {
+        return c;
+    }
+    (0..BLOCK).rev().find(|&c| w[c] > 0.0).unwrap_or(c)
 }
 
 #[cfg(test)]
@@ -163,21 +242,71 @@ mod tests {
         assert_eq!(SumTree::new(3).find(0.0), None);
     }
 
+    #[test]
+    fn finds_items_across_blocks() {
+        // 100 items in 13 blocks, weight i % 3 each: item i at the start of
+        // its interval and just before its end; zero-weight items never.
+        let w: Vec<f64> = (0..100).map(|i| (i % 3) as f64).collect();
+        let t = SumTree::from_weights(&w);
+        assert_eq!(t.total(), w.iter().sum::<f64>());
+        let mut start = 0.0;
+        for (i, &x) in w.iter().enumerate() {
+            if x > 0.0 {
+                assert_eq!(t.find(start), Some(i), "start of item {i}");
+                assert_eq!(t.find(start + x - 0.25), Some(i), "end of item {i}");
+            }
+            start += x;
+        }
+        assert_eq!(t.find(t.total()), Some(98), "rounding past the total");
+    }
+
+    #[test]
+    fn picks_in_proportion_to_weight() {
+        // A chi-square goodness-of-fit of 200 000 picks over 20 items (three
+        // blocks) with uniform u, at significance 1e-6; a tree that lost a
+        // block's share or an item's fails it by far.
+        use rand::{RngExt, SeedableRng};
+        use statrs::distribution::{ChiSquared, ContinuousCDF};
+        let w: Vec<f64> = (0..20).map(|i| 1.0 + (i % 4) as f64).collect();
+        let t = SumTree::from_weights(&w);
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let draws = 200_000;
+        let mut hits = vec![0u64; w.len()];
+        for _ in 0..draws {
+            hits[t.find(rng.random::<f64>() * t.total()).unwrap()] += 1;
+        }
+        let chi2: f64 = hits
+            .iter()
+            .zip(&w)
+            .map(|(&h, &x)| {
+                let e = draws as f64 * x / t.total();
+                (h as f64 - e).powi(2) / e
+            })
+            .sum();
+        let p = ChiSquared::new((w.len() - 1) as f64).unwrap().sf(chi2);
+        assert!(p > 1e-6, "chi-square {chi2}, p = {p}");
+    }
+
     proptest! {
         /// Incremental updates, one by one or in batches, give the same bits
         /// as a tree built from the final leaves.
         #[test]
         fn updates_equal_a_rebuild(
-            len in 1usize..70,
-            ops in proptest::collection::vec((0usize..70, 0.0f64..10.0, any::<bool>()), 0..200),
+            len in 1usize..600,
+            ops in proptest::collection::vec((0usize..600, 0.0f64..10.0, any::<bool>(), any::<bool>()), 0..200),
         ) {
             let mut t = SumTree::new(len);
             let mut w = vec![0.0; len];
             let mut batch = Vec::new();
-            for (i, x, now) in ops {
+            for (i, x, now, single) in ops {
                 let i = i % len;
                 w[i] = x;
-                batch.push((i, x));
+                if single {
+                    t.set_many(batch.drain(..));
+                    t.set(i, x);
+                } else {
+                    batch.push((i, x));
+                }
                 if now {
                     t.set_many(batch.drain(..));
                 }
@@ -186,7 +315,29 @@ mod tests {
             let fresh = SumTree::from_weights(&w);
             prop_assert_eq!(t.first_stale_node(), None);
             prop_assert_eq!(t.total().to_bits(), fresh.total().to_bits());
+            prop_assert_eq!(&t.blocks, &fresh.blocks);
             prop_assert_eq!(&t.nodes, &fresh.nodes);
+        }
+
+        /// A pick lands on an item of positive weight whose interval (by a
+        /// plain running sum) holds u, up to rounding.
+        #[test]
+        fn picks_the_item_whose_interval_holds_u(
+            w in proptest::collection::vec(prop_oneof![Just(0.0), 0.0f64..10.0], 1..300),
+            v in 0.0f64..1.0,
+        ) {
+            let t = SumTree::from_weights(&w);
+            let u = v * t.total();
+            match t.find(u) {
+                None => prop_assert!(w.iter().all(|&x| x == 0.0)),
+                Some(i) => {
+                    prop_assert!(w[i] > 0.0);
+                    let before: f64 = w[..i].iter().sum();
+                    let tol = 1e-9 * t.total();
+                    prop_assert!(before <= u + tol && u < before + w[i] + tol,
+                        "item {} covers [{}, {}), u = {}", i, before, before + w[i], u);
+                }
+            }
         }
     }
 }

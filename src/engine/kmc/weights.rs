@@ -322,10 +322,9 @@ pub struct RollWeights {
     radius: i32,
     /// The sites of the cells of rejection-free clusters.
     sites: TileBits,
-    /// Marked cells, and the stamp that dedups them.
+    /// Marked cells, some more than once ([`Self::flush`] sorts them and
+    /// drops repeats: no per-cell mark).
     dirty: Vec<u32>,
-    mark: Vec<u32>,
-    stamp: u32,
     batch: Vec<(usize, f64)>,
 }
 
@@ -348,8 +347,6 @@ impl RollWeights {
             radius: energy.reach() + 1,
             sites: TileBits::new(&state.lattice),
             dirty: Vec::new(),
-            mark: vec![0; state.clusters.cells()],
-            stamp: 0,
             batch: Vec::new(),
         };
         let tree = SumTree::from_fn(state.clusters.cells(), |c| {
@@ -574,16 +571,8 @@ impl RollWeights {
     fn touch_rect(&mut self, state: &State, window: [i32; 4]) {
         let periodic = state.lattice.boundary() == Boundary::Periodic;
         let cells = state.clusters.site_cells();
-        let (sites, mark, dirty) = (&self.sites, &mut self.mark, &mut self.dirty);
-        let stamp = self.stamp.wrapping_add(1);
-        sites.for_each_in(window, periodic, |s, _, _| {
-            let c = cells[s as usize];
-            let m = &mut mark[c as usize];
-            if *m != stamp {
-                *m = stamp;
-                dirty.push(c);
-            }
-        });
+        let (sites, dirty) = (&self.sites, &mut self.dirty);
+        sites.for_each_in(window, periodic, |s, _, _| dirty.push(cells[s as usize]));
     }
 
     /// Marks every cell of a rejection-free cluster within reach + 1 of a
@@ -639,16 +628,8 @@ impl RollWeights {
     pub fn refile_cluster(&mut self, state: &State, id: u32, weighted: bool) {
         for &c in state.clusters.members(id) {
             self.sites.set(state.clusters.site_of(c), weighted);
-            self.mark_cell(c);
         }
-    }
-
-    #[inline]
-    fn mark_cell(&mut self, c: u32) {
-        if self.mark[c as usize] != self.stamp.wrapping_add(1) {
-            self.mark[c as usize] = self.stamp.wrapping_add(1);
-            self.dirty.push(c);
-        }
+        self.dirty.extend_from_slice(state.clusters.members(id));
     }
 
     /// Recomputes every marked weight and updates the tree.
@@ -658,8 +639,12 @@ impl RollWeights {
         }
         let mut batch = std::mem::take(&mut self.batch);
         batch.clear();
-        // Marked cells come mostly from one or two clusters: the factor of
-        // the last one is kept.
+        // Each marked cell once (the tree is a function of the weights, so
+        // the order of the updates does not matter).
+        self.dirty.sort_unstable();
+        self.dirty.dedup();
+        // Neighbouring cells often share a cluster: the factor of the last
+        // one is kept.
         let mut last: Option<(u32, Option<f64>)> = None;
         for i in 0..self.dirty.len() {
             let c = self.dirty[i];
@@ -689,11 +674,6 @@ impl RollWeights {
         }
         self.batch = batch;
         self.dirty.clear();
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == u32::MAX {
-            self.mark.fill(0);
-            self.stamp = 0;
-        }
     }
 
     /// Every weight against a recomputation from scratch, bit for bit, and
