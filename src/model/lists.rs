@@ -12,9 +12,9 @@
 //! from the set moves the last id into its place (`swap_remove`).
 //!
 //! Cost: `get` and `len` O(1); `append` amortised O(cells appended) (a list
-//! that outgrows its room moves to the arena's end with twice the room; the
-//! arena grows by a quarter at a time and is compacted, in id order, when it
-//! is full and holes make up a quarter of it).
+//! that outgrows its room moves to the arena's end with a quarter more room
+//! than it needs; the arena grows by a quarter at a time and is compacted,
+//! in id order, when it is full and holes make up a quarter of it).
 
 use serde::de::{SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -108,7 +108,10 @@ impl Lists {
         if need <= span.room {
             return;
         }
-        let room = need.max(2 * span.room).max(4);
+        // A quarter more than needed (not twice the old room): the moves
+        // stay amortised O(1) per entry, and a list holds at most a quarter
+        // of spare room.
+        let room = (need + need / 4).max(4);
         if (span.start + span.room) as usize == self.arena.len() {
             // The last list grows in place.
             let grow = (span.start + room) as usize - self.arena.len();
@@ -138,8 +141,9 @@ impl Lists {
     }
 
     /// Room for `extra` more entries, growing the arena by a quarter (not
-    /// Vec's doubling): with compaction at a quarter of holes the arena
-    /// stays within about 1.7 times the cells it holds.
+    /// Vec's doubling): with rooms at most a quarter over their lists and
+    /// compaction at a quarter of holes, the arena holds at most about 1.7
+    /// entries per cell, and its capacity about 2.1.
     fn reserve(&mut self, extra: usize) {
         if self.arena.len() + extra > self.arena.capacity() {
             self.arena.reserve_exact(extra.max(self.arena.len() / 4));

@@ -62,7 +62,10 @@ pub fn census(state: &State) -> Vec<Measured> {
 pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
     let c = &state.clusters;
     let ids = c.id_bound();
-    // start[id]..start[id + 1]: the sites of cluster id in `sites`.
+    // A counting sort: first start[id + 1] = the number of cells of id, then
+    // start[id] = the first slot of id, which filling advances to the first
+    // slot of id + 1; so afterwards cluster id holds start[id - 1]..start[id]
+    // (0 for id = 0), without a second array of cursors.
     let mut start = vec![0u32; ids + 1];
     for cell in 0..c.cells() as u32 {
         start[c.cluster_of(cell) as usize + 1] += 1;
@@ -70,15 +73,16 @@ pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
     for id in 0..ids {
         start[id + 1] += start[id];
     }
-    let mut fill = start.clone();
     let mut sites = vec![0u32; c.cells()];
     for (cell, &site) in c.cell_sites().iter().enumerate() {
         let id = c.cluster_of(cell as u32) as usize;
-        sites[fill[id] as usize] = site;
-        fill[id] += 1;
+        sites[start[id] as usize] = site;
+        start[id] += 1;
     }
+    let mut begin = 0;
     for id in 0..ids {
-        let range = start[id] as usize..start[id + 1] as usize;
+        let range = begin as usize..start[id] as usize;
+        begin = start[id];
         if range.is_empty() {
             continue; // retired by a merge
         }
