@@ -22,7 +22,12 @@
 //!   along the contacts, and the set is *spanning* when a cell is reached
 //!   again at another position (it winds around the torus).
 //!
-//! Both give the same counts, flags and, for a connected set that does not
+//!
+//! A set of at most [`PAIRWISE`] cells on a lattice wider than twice that
+//! (most clusters of the early phase) skips both: every pair is tested for
+//! contact from the cells' coordinates ([`walk_pairwise`]).
+//!
+//! All give the same counts, flags and, for a connected set that does not
 //! span, the same positions (property-tested); otherwise the positions are
 //! not an embedding and are not used.
 //!
@@ -224,6 +229,9 @@ pub(super) fn walk(
         flood,
         grid,
     } = scratch;
+    if lookup == Lookup::Auto && sites.len() <= PAIRWISE && lattice.side() > 2 * PAIRWISE {
+        return walk_pairwise(lattice, sites, rel);
+    }
     if lookup == Lookup::Auto && grid.fill(lattice, sites) {
         // The grid's frame embeds the set: positions are frame coordinates.
         let (x0, y0) = grid.xy[0];
@@ -262,6 +270,82 @@ pub(super) fn walk(
         },
         |i| i as usize,
     )
+}
+
+/// Largest set that [`walk_pairwise`] takes.
+const PAIRWISE: usize = 6;
+
+/// [`walk`] of at most [`PAIRWISE`] cells on a lattice more than twice as
+/// wide: every pair is a contact when its minimal-image offset (the plain
+/// one on walls) is at Chebyshev distance 1, and the set is connected when
+/// a flood over the pairs' contact masks reaches every cell. A connected set
+/// this small spans less than half the lattice, so the minimal-image offsets
+/// from the first cell are its unwrapped positions and it cannot wind
+/// around the torus. O(n^2) with no grid and no hash map.
+///
+/// # Panics
+/// On a site outside the lattice or a repeated site.
+fn walk_pairwise(lattice: &Lattice, sites: &[u32], rel: &mut Vec<(i64, i64)>) -> Walk {
+    let n = sites.len();
+    let l = lattice.side() as i32;
+    let periodic = lattice.boundary() == Boundary::Periodic;
+    let mut xy = [(0i32, 0i32); PAIRWISE];
+    for (p, &s) in xy.iter_mut().zip(sites) {
+        assert!(
+            (s as usize) < lattice.sites(),
+            "site {s} outside a {l}x{l} lattice"
+        );
+        *p = lattice.xy(s);
+    }
+    // The offset from a to b, on the torus the one of least length (the
+    // coordinates differ by less than l).
+    let offset = |a: i32, b: i32| {
+        let d = b - a;
+        if !periodic {
+            d
+        } else if 2 * d > l {
+            d - l
+        } else if 2 * d < -l {
+            d + l
+        } else {
+            d
+        }
+    };
+    let (mut bonds, mut edge_contacts) = (0, 0);
+    let mut links = [0u8; PAIRWISE];
+    for i in 0..n {
+        for j in i + 1..n {
+            let (dx, dy) = (offset(xy[i].0, xy[j].0), offset(xy[i].1, xy[j].1));
+            assert!((dx, dy) != (0, 0), "site {} repeated in cluster", sites[j]);
+            if dx.abs() <= 1 && dy.abs() <= 1 {
+                bonds += 1;
+                edge_contacts += usize::from(dx == 0 || dy == 0);
+                links[i] |= 1 << j;
+                links[j] |= 1 << i;
+            }
+        }
+    }
+    let mut reached = 1u8;
+    loop {
+        let next = (0..n)
+            .filter(|&i| reached & (1 << i) != 0)
+            .fold(reached, |m, i| m | links[i]);
+        if next == reached {
+            break;
+        }
+        reached = next;
+    }
+    rel.clear();
+    rel.extend(xy[..n].iter().map(|&(x, y)| {
+        let (dx, dy) = (offset(xy[0].0, x), offset(xy[0].1, y));
+        (i64::from(dx), i64::from(dy))
+    }));
+    Walk {
+        spanning: false,
+        disconnected: reached.count_ones() as usize != n,
+        perimeter: 4 * n - 2 * edge_contacts,
+        bonds,
+    }
 }
 
 /// The walk itself: a [`MooreFlood`] over nodes (`node(i)` of cell `i`,
@@ -439,6 +523,36 @@ mod tests {
             let li = l as i64;
             // Either random positions, or a random walk of Moore steps (a
             // connected set, possibly across the periodic edges).
+            let mut cells: Vec<(i64, i64)> = Vec::new();
+            let mut at = (raw[0].0 % li, raw[0].1 % li);
+            for &(a, b) in &raw {
+                let p = if cluster {
+                    let d = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)][(a + b) as usize % 8];
+                    let next = (at.0 + d.0, at.1 + d.1);
+                    if periodic { (next.0.rem_euclid(li), next.1.rem_euclid(li)) } else { (next.0.clamp(0, li - 1), next.1.clamp(0, li - 1)) }
+                } else {
+                    (a % li, b % li)
+                };
+                at = p;
+                if !cells.contains(&p) {
+                    cells.push(p);
+                }
+            }
+            agree(&g, &place(&g, &cells, 0, 0));
+        }
+
+        /// Sets of up to `PAIRWISE` cells on lattices wide enough for the
+        /// pairwise walk, anywhere (across the periodic edges too), connected
+        /// or not: the same walk as the flood over the hash map.
+        #[test]
+        fn pairwise_agrees_with_the_flood(
+            raw in prop::collection::vec((0i64..40, 0i64..40), 1..=PAIRWISE),
+            l in (2 * PAIRWISE + 1)..40,
+            cluster in any::<bool>(),
+            periodic in any::<bool>(),
+        ) {
+            let g = if periodic { torus(l) } else { walls(l) };
+            let li = l as i64;
             let mut cells: Vec<(i64, i64)> = Vec::new();
             let mut at = (raw[0].0 % li, raw[0].1 % li);
             for &(a, b) in &raw {
