@@ -23,7 +23,7 @@
 //! Cost: adding or removing one cell touches the kernel's sites: 48 for
 //! `rings`, 12 for `shells`.
 
-use super::lattice::Lattice;
+use super::lattice::{DIRS, Lattice};
 use super::params::{Boundary, Neighbourhood};
 
 /// Place values of the three counts in a key. The radices of the two lower
@@ -77,6 +77,11 @@ pub struct EnergyField {
     /// adds row dy + REACH to the keys of the 7 sites from (x - REACH, y +
     /// dy) on.
     rows: [[u16; ROWS]; ROWS],
+    /// For each Moore direction d, the key increments of a cell moving one
+    /// site along d, as rows of [`SHIFT_COLS`] keys: entry (c, r) is added
+    /// to the key of the site at (c - REACH - 1, r - REACH - 1) from the
+    /// cell's old site (wrapping: a decrement is the two's complement).
+    shifts: [[[u16; SHIFT_COLS]; SHIFT_ROWS]; 8],
     /// The key of every site.
     keys: Vec<u16>,
     pairs: [u64; 3],
@@ -98,11 +103,23 @@ impl EnergyField {
             let (c, r) = ((dx + REACH) as usize, (dy + REACH) as usize);
             rows[r][c] = KEY_STRIDES[k as usize] as u16;
         }
+        let mut shifts = [[[0u16; SHIFT_COLS]; SHIFT_ROWS]; 8];
+        for (shift, &(mx, my)) in shifts.iter_mut().zip(&DIRS) {
+            for &(dx, dy, k) in &kernel {
+                let stride = KEY_STRIDES[k as usize] as u16;
+                let at = |x: i32, y: i32| ((y + REACH + 1) as usize, (x + REACH + 1) as usize);
+                let (r, c) = at(dx + mx, dy + my);
+                shift[r][c] = shift[r][c].wrapping_add(stride);
+                let (r, c) = at(dx, dy);
+                shift[r][c] = shift[r][c].wrapping_sub(stride);
+            }
+        }
         EnergyField {
             eps,
             neighbourhood,
             kernel,
             rows,
+            shifts,
             keys: super::pages::filled(lattice.sites(), 0),
             pairs: [0; 3],
         }
@@ -131,6 +148,46 @@ impl EnergyField {
         let c = counts_of(self.keys[s as usize]);
         for (pairs, &count) in self.pairs.iter_mut().zip(&c) {
             *pairs -= count as u64;
+        }
+    }
+
+    /// Records the cell at `s` moving to its neighbour `to` in direction
+    /// `dir` (an index into [`DIRS`]): `remove(s)` then `add(to)`, in one
+    /// pass over the difference of the two kernels away from the edges
+    /// (8 rows of 9 keys instead of 14 rows of 7). Exact in any
+    /// configuration, even with `to` occupied (a translation moves its
+    /// cells one by one): counts and pairs are sums over pairs of cells, and
+    /// a cell contributes nothing at its own site.
+    pub fn shift(&mut self, lattice: &Lattice, s: u32, to: u32, dir: usize) {
+        let l = lattice.side() as i32;
+        let (x, y) = lattice.xy(s);
+        let far = REACH + 1;
+        if x < far || y < far || x >= l - far || y >= l - far {
+            self.remove(lattice, s);
+            self.add(lattice, to);
+            return;
+        }
+        // The pairs of the moving cell: with the cells around `to` (its own
+        // contribution there, in the class of the step, excluded) instead of
+        // those around `s`.
+        let (before, after) = (
+            counts_of(self.keys[s as usize]),
+            counts_of(self.keys[to as usize]),
+        );
+        let own = class_of(self.neighbourhood, DIRS[dir].0, DIRS[dir].1);
+        for (k, pairs) in self.pairs.iter_mut().enumerate() {
+            let own = u64::from(own == Some(k));
+            *pairs = *pairs + u64::from(after[k]) - own - u64::from(before[k]);
+        }
+        let shift = self.shifts[dir];
+        for (r, pattern) in shift.iter().enumerate() {
+            let first = ((y + r as i32 - far) * l + x - far) as usize;
+            let row: &mut [u16; SHIFT_COLS] = (&mut self.keys[first..first + SHIFT_COLS])
+                .try_into()
+                .expect("a row has SHIFT_COLS keys");
+            for (key, &p) in row.iter_mut().zip(pattern) {
+                *key = key.wrapping_add(p);
+            }
         }
     }
 
@@ -301,6 +358,9 @@ impl EnergyField {
 const REACH: i32 = 3;
 /// Rows (and columns) of the kernel's bounding square.
 const ROWS: usize = 2 * REACH as usize + 1;
+/// Rows and columns of the union of a kernel and its copy one step away.
+const SHIFT_ROWS: usize = ROWS + 2;
+const SHIFT_COLS: usize = ROWS + 2;
 
 /// Calls `f(site, class)` for every kernel site around `s` that exists.
 #[inline]
@@ -436,6 +496,36 @@ mod tests {
                     assert_eq!(fast.keys, slow.keys, "{nb:?} {boundary:?} site {s}");
                     fast.remove(&lat, s);
                     assert!(fast.keys.iter().all(|&c| c == 0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_shift_equals_a_remove_then_an_add() {
+        // Random configurations, every site and direction, both
+        // neighbourhoods and boundaries, onto empty and occupied sites (a
+        // translation moves its cells one at a time).
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
+            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
+                let lat = Lattice::new(13, boundary);
+                let occupied: Vec<u32> = (0..169).filter(|_| rng.random_bool(0.3)).collect();
+                let mut field = EnergyField::new(&lat, nb, [3.0, 2.0, 1.0]);
+                occupied.iter().for_each(|&s| field.add(&lat, s));
+                for &s in &occupied {
+                    for (dir, _) in DIRS.iter().enumerate() {
+                        let Some(to) = lat.neighbour(s, dir) else {
+                            continue;
+                        };
+                        let mut shifted = field.clone();
+                        shifted.shift(&lat, s, to, dir);
+                        let mut slow = field.clone();
+                        slow.remove(&lat, s);
+                        slow.add(&lat, to);
+                        assert_eq!(shifted.keys, slow.keys, "{nb:?} {boundary:?} {s} {dir}");
+                        assert_eq!(shifted.pairs, slow.pairs, "{nb:?} {boundary:?} {s} {dir}");
+                    }
                 }
             }
         }

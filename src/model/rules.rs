@@ -314,15 +314,23 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
             allowed[rng.random_range(0..k)]
         }
     };
-    // Every cell leaves before any arrives (a cell may move onto the old
-    // site of another); membership does not change meanwhile.
+    // The field moves cell by cell (exact in any order: see
+    // `EnergyField::shift`); every cell leaves the site array before any
+    // arrives (a cell may move onto the old site of another); membership
+    // does not change meanwhile.
     let n = clusters.size(id);
     let mut before = 0u32;
     for i in 0..n {
+        let s = clusters.site_of(clusters.members(id)[i]);
+        before += energy.moore_count(s);
+    }
+    for i in 0..n {
         let cell = clusters.members(id)[i];
         let s = clusters.site_of(cell);
-        before += energy.moore_count(s);
-        energy.remove(lattice, s);
+        let to = lattice
+            .neighbour(s, dir as usize)
+            .expect("direction checked against the walls");
+        energy.shift(lattice, s, to, dir as usize);
         clusters.lift(cell);
     }
     let mut after = 0u32;
@@ -332,7 +340,6 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
             .neighbour(clusters.site_of(cell), dir as usize)
             .expect("direction checked against the walls");
         clusters.put(cell, to);
-        energy.add(lattice, to);
         after += energy.moore_count(to);
     }
     counters.moves += 1;
@@ -410,10 +417,14 @@ fn roll_to<P: Physics>(
         counters.roll_vetoed += 1;
         return (Outcome::Vetoed { cell, target }, no_merge(id));
     }
-    energy.remove(lattice, from);
+    let step = lattice.delta(from, target);
+    let dir = lattice::DIRS
+        .iter()
+        .position(|&d| d == step)
+        .expect("a roll goes to a Moore neighbour");
+    energy.shift(lattice, from, target, dir);
     clusters.lift(cell);
     clusters.put(cell, target);
-    energy.add(lattice, target);
     counters.rolls += 1;
     let merge = clusters.merge_touching(lattice, id, &[target]);
     (Outcome::Rolled { cell, from, target }, merge)

@@ -80,9 +80,9 @@ pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
         start[id] += 1;
     }
     let mut begin = 0;
-    for id in 0..ids {
-        let range = begin as usize..start[id] as usize;
-        begin = start[id];
+    for (id, &end) in start[..ids].iter().enumerate() {
+        let range = begin as usize..end as usize;
+        begin = end;
         if range.is_empty() {
             continue; // retired by a merge
         }
