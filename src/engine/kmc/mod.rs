@@ -326,7 +326,8 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
                         self.rolls.reach(state.clusters.site_of(c));
                     }
                 }
-                self.rolls.touch_translated(state, &self.moved, from);
+                self.rolls
+                    .update_translated::<P, R>(state, &self.physics, &self.moved, from);
             }
             _ => {}
         }

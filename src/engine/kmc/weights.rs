@@ -521,6 +521,19 @@ impl RollWeights {
         b: u32,
     ) {
         let window = self.window(&state.lattice, a, b);
+        self.update_window::<P, R>(state, physics, window);
+    }
+
+    /// Recomputes now the weight of every cell of a rejection-free cluster
+    /// in the window of unwrapped columns `x_lo..=x_hi` and rows
+    /// `y_lo..=y_hi`, each met once; on a lattice narrower than the window,
+    /// which would meet cells twice, it marks them instead, for `flush`.
+    fn update_window<P: Physics, R: Rolling>(
+        &mut self,
+        state: &State,
+        physics: &P,
+        window: [i32; 4],
+    ) {
         let l = state.lattice.side() as i32;
         if window[1] - window[0] + 1 >= l || window[3] - window[2] + 1 >= l {
             self.touch_rect(state, window);
@@ -575,12 +588,20 @@ impl RollWeights {
         sites.for_each_in(window, periodic, |s, _, _| dirty.push(cells[s as usize]));
     }
 
-    /// Marks every cell of a rejection-free cluster within reach + 1 of a
-    /// site left or reached by the cells `moved` of a cluster just
-    /// translated by one site (`from(site)` gives a cell's former site). The
-    /// common case, a small cluster far from every rejection-free one, is
-    /// dismissed from its bounding box and the block counts.
-    pub fn touch_translated(&mut self, state: &State, moved: &[u32], from: impl Fn(u32) -> u32) {
+    /// Recomputes the weight of every cell of a rejection-free cluster
+    /// within reach + 1 of a site left or reached by the cells `moved` of a
+    /// cluster just translated by one site (`from(site)` gives a cell's
+    /// former site): at once in their bounding box, or by marks for `flush`
+    /// when the cluster lies across a periodic seam. The common case, a
+    /// small cluster far from every rejection-free one, is dismissed from
+    /// the box's tile words.
+    pub fn update_translated<P: Physics, R: Rolling>(
+        &mut self,
+        state: &State,
+        physics: &P,
+        moved: &[u32],
+        from: impl Fn(u32) -> u32,
+    ) {
         // No cells recorded: the engine had no rejection-free cluster when
         // the cluster moved (one may exist now, made by the move's merge,
         // and its weights are computed whole), so no weight can change.
@@ -601,7 +622,7 @@ impl RollWeights {
         // the lattice: then the per-cell windows decide.
         let r = self.radius + 1;
         if 2 * (x1 - x0) < l && 2 * (y1 - y0) < l {
-            self.touch_rect(state, [x0 - r, x1 + r, y0 - r, y1 + r]);
+            self.update_window::<P, R>(state, physics, [x0 - r, x1 + r, y0 - r, y1 + r]);
             return;
         }
         for &c in moved {
