@@ -148,9 +148,10 @@ pub struct Clusters {
     cell_cluster: Vec<u32>,
     members: Lists,
     alive: IdSet,
-    // Scratch for the connectivity search.
-    mark: Vec<u32>,
-    stamp: u32,
+    // Scratch for the connectivity search: a 16-bit stamp per cell (2
+    // bytes, not 4), the marks cleared once every 32 767 searches.
+    mark: Vec<u16>,
+    stamp: u16,
     queues: [VecDeque<u32>; 2],
 }
 
@@ -569,7 +570,7 @@ impl Clusters {
     /// ends; the first to run out proves a split, so the cost is about the
     /// smaller piece.
     fn linked(&mut self, lattice: &Lattice, id: u32, from: u32, to: u32, a: u32, b: u32) -> bool {
-        if self.stamp >= u32::MAX - 2 {
+        if self.stamp >= u16::MAX - 2 {
             self.mark.fill(0);
             self.stamp = 0;
         }

@@ -25,15 +25,18 @@
 //! field at x changes when a cell arrives or leaves within the kernel's reach
 //! of x (3 for `rings`, 2 for `shells`). So when a cell leaves or reaches a
 //! site, the weights of the cells within reach + 1 of it may change, and only
-//! those: [`RollWeights::touch`] marks them (any cluster), and
-//! [`RollWeights::flush`] recomputes each marked weight once. A merge
-//! changes n, hence p_roll(n)/n, for every cell of the merged cluster:
-//! [`RollWeights::touch_cluster`].
+//! those (any cluster): [`RollWeights::update_pair`] recomputes them in the
+//! window of a roll, [`RollWeights::update_translated`] in the bounding box
+//! of a translated cluster, each cell once. A merge changes n, hence
+//! p_roll(n)/n, for every cell of the merged cluster:
+//! [`RollWeights::refile_cluster`] marks them and [`RollWeights::flush`]
+//! recomputes each marked weight once (marks come in a list, sorted and
+//! deduplicated, so there is no mark per cell).
 //!
 //! **Determinism.** A weight is a pure function of the state (the targets
 //! are summed in direction order, the acceptances come from a table of
 //! `rates::acceptance` at every possible energy difference), and the
-//! [`SumTree`] recomputes its nodes from their children, so the weights and
+//! [`SumTree`] recomputes its sums from their parts, so the weights and
 //! every pick are the same whether the tree was kept up to date or rebuilt
 //! from a checkpoint.
 //!
@@ -727,7 +730,7 @@ impl RollWeights {
         }
         if let Some(node) = self.tree.first_stale_node() {
             return Err(InvariantError(format!(
-                "sum tree node {node} differs from the sum of its children"
+                "sum tree node {node} differs from the sum of its children or block"
             )));
         }
         if !self.dirty.is_empty() {
