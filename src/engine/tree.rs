@@ -5,7 +5,7 @@
 //! padded with zeros), and a complete binary tree over the blocks' sums is
 //! stored as an array (node i has children 2i and 2i+1, the root is node
 //! 1). A block's sum is always *recomputed* from its 8 weights in one fixed
-//! order ([`block_sum`]), and every inner node from its two children, never
+//! order (`block_sum`), and every inner node from its two children, never
 //! incremented, so the tree is a pure function of its leaves: no drift, and
 //! a tree rebuilt from the same leaves (a checkpoint) has the same bits and
 //! makes the same picks.
@@ -15,7 +15,7 @@
 //! an eighth of the items), three levels fewer, and a pick ends with one
 //! cache line scanned without a branch per entry. Summing a block right
 //! after writing one of its entries reads the entries one at a time
-//! ([`read_each`]).
+//! (`read_each`).
 //!
 //! Costs: setting one weight O(log(n / 8)); [`SumTree::set_many`]
 //! recomputes each touched block and inner node once; a pick descends from

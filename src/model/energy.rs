@@ -9,7 +9,7 @@
 //! class (`pairs[k]`), so `total()` is exact as well.
 //!
 //! The three counts of a site are stored as one 16-bit *key*, the digits of
-//! a mixed-radix number: key = sum_k KEY_STRIDES[k] * count[k]
+//! a mixed-radix number: `key = sum_k KEY_STRIDES[k] * count[k]`
 //! ([`KEY_STRIDES`]). A cell arriving adds the stride of its class to the
 //! key of every kernel site, so the field is a sum like the counts it
 //! packs; it takes 2 bytes per site instead of 3, and the difference of two
