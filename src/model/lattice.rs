@@ -124,19 +124,15 @@ impl Lattice {
     /// fixed step.
     #[inline]
     pub fn moore_row(&self, s: u32) -> [u32; 8] {
-        if self.interior(s) {
-            self.steps.map(|step| (s as i32 + step) as u32)
-        } else {
-            self.edge_row(s)
-        }
+        let (x, y) = self.xy(s);
+        self.moore_row_xy(s, x, y)
     }
 
     /// [`Lattice::moore_row`] of site `s` at coordinates (`x`, `y`), known
     /// to the caller (no division).
     #[inline]
     pub fn moore_row_xy(&self, s: u32, x: i32, y: i32) -> [u32; 8] {
-        let l = self.l as i32;
-        if x > 0 && y > 0 && x < l - 1 && y < l - 1 {
+        if self.interior_xy(x, y) {
             self.steps.map(|step| (s as i32 + step) as u32)
         } else {
             self.edge_row(s)
@@ -148,6 +144,12 @@ impl Lattice {
     #[inline]
     fn interior(&self, s: u32) -> bool {
         let (x, y) = self.xy(s);
+        self.interior_xy(x, y)
+    }
+
+    /// [`Lattice::interior`] of the site at (`x`, `y`).
+    #[inline]
+    fn interior_xy(&self, x: i32, y: i32) -> bool {
         let l = self.l as i32;
         x > 0 && y > 0 && x < l - 1 && y < l - 1
     }
@@ -167,19 +169,29 @@ impl Lattice {
     /// Minimal-image displacement from `a` to `b` (plain difference on walls).
     #[inline]
     pub fn delta(&self, a: u32, b: u32) -> (i32, i32) {
-        let (ax, ay) = self.xy(a);
-        let (bx, by) = self.xy(b);
-        let (mut dx, mut dy) = (bx - ax, by - ay);
-        if self.boundary == Boundary::Periodic {
-            let l = self.l as i32;
-            let wrap = |d: i32| {
-                let d = d.rem_euclid(l);
-                if 2 * d > l { d - l } else { d }
-            };
-            dx = wrap(dx);
-            dy = wrap(dy);
+        self.delta_xy(self.xy(a), self.xy(b))
+    }
+
+    /// [`Lattice::delta`] between the sites at coordinates `a` and `b`. On
+    /// the torus the result lies in (-L/2, L/2], and the coordinates differ
+    /// by less than L, so one step of wrapping suffices (no division).
+    #[inline]
+    pub fn delta_xy(&self, (ax, ay): (i32, i32), (bx, by): (i32, i32)) -> (i32, i32) {
+        let (dx, dy) = (bx - ax, by - ay);
+        if self.boundary == Boundary::Walls {
+            return (dx, dy);
         }
-        (dx, dy)
+        let l = self.l as i32;
+        let wrap = |d: i32| {
+            if 2 * d > l {
+                d - l
+            } else if 2 * d <= -l {
+                d + l
+            } else {
+                d
+            }
+        };
+        (wrap(dx), wrap(dy))
     }
 
     /// Whether two distinct sites are Moore neighbours.
@@ -193,6 +205,28 @@ impl Lattice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn delta_is_the_minimal_image_of_the_plain_difference() {
+        for l in [2usize, 3, 4, 7, 10] {
+            let lat = Lattice::new(l, Boundary::Periodic);
+            let li = l as i32;
+            let wrap = |d: i32| {
+                let d = d.rem_euclid(li);
+                if 2 * d > li { d - li } else { d }
+            };
+            for a in 0..lat.sites() as u32 {
+                for b in 0..lat.sites() as u32 {
+                    let ((ax, ay), (bx, by)) = (lat.xy(a), lat.xy(b));
+                    assert_eq!(
+                        lat.delta(a, b),
+                        (wrap(bx - ax), wrap(by - ay)),
+                        "L = {l}, {a} -> {b}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn periodic_neighbours_wrap_and_are_symmetric() {

@@ -493,15 +493,9 @@ impl RollWeights {
     fn window(&self, lattice: &crate::model::lattice::Lattice, a: u32, b: u32) -> [i32; 4] {
         let r = self.radius;
         let (ax, ay) = lattice.xy(a);
-        let (bx, by) = lattice.xy(b);
-        // Displacement of b from a, minimal image: b is a or a neighbour,
-        // so |d| <= 1, and a difference beyond 1 crossed a periodic seam.
-        let unseam = |d: i32| match d {
-            2.. => -1,
-            ..=-2 => 1,
-            d => d,
-        };
-        let (dx, dy) = (unseam(bx - ax), unseam(by - ay));
+        // Displacement of b from a, minimal image (|d| <= 1 across a
+        // periodic seam too).
+        let (dx, dy) = lattice.delta_xy((ax, ay), lattice.xy(b));
         [
             ax + dx.min(0) - r,
             ax + dx.max(0) + r,

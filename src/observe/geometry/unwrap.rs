@@ -287,8 +287,7 @@ const PAIRWISE: usize = 6;
 /// On a site outside the lattice or a repeated site.
 fn walk_pairwise(lattice: &Lattice, sites: &[u32], rel: &mut Vec<(i64, i64)>) -> Walk {
     let n = sites.len();
-    let l = lattice.side() as i32;
-    let periodic = lattice.boundary() == Boundary::Periodic;
+    let l = lattice.side();
     let mut xy = [(0i32, 0i32); PAIRWISE];
     for (p, &s) in xy.iter_mut().zip(sites) {
         assert!(
@@ -297,25 +296,11 @@ fn walk_pairwise(lattice: &Lattice, sites: &[u32], rel: &mut Vec<(i64, i64)>) ->
         );
         *p = lattice.xy(s);
     }
-    // The offset from a to b, on the torus the one of least length (the
-    // coordinates differ by less than l).
-    let offset = |a: i32, b: i32| {
-        let d = b - a;
-        if !periodic {
-            d
-        } else if 2 * d > l {
-            d - l
-        } else if 2 * d < -l {
-            d + l
-        } else {
-            d
-        }
-    };
     let (mut bonds, mut edge_contacts) = (0, 0);
     let mut links = [0u8; PAIRWISE];
     for i in 0..n {
         for j in i + 1..n {
-            let (dx, dy) = (offset(xy[i].0, xy[j].0), offset(xy[i].1, xy[j].1));
+            let (dx, dy) = lattice.delta_xy(xy[i], xy[j]);
             assert!((dx, dy) != (0, 0), "site {} repeated in cluster", sites[j]);
             if dx.abs() <= 1 && dy.abs() <= 1 {
                 bonds += 1;
@@ -336,8 +321,8 @@ fn walk_pairwise(lattice: &Lattice, sites: &[u32], rel: &mut Vec<(i64, i64)>) ->
         reached = next;
     }
     rel.clear();
-    rel.extend(xy[..n].iter().map(|&(x, y)| {
-        let (dx, dy) = (offset(xy[0].0, x), offset(xy[0].1, y));
+    rel.extend(xy[..n].iter().map(|&p| {
+        let (dx, dy) = lattice.delta_xy(xy[0], p);
         (i64::from(dx), i64::from(dy))
     }));
     Walk {
