@@ -410,44 +410,26 @@ impl RollWeights {
             return 0.0;
         }
         let ring = state.lattice.moore_row_xy(a, x, y);
-        let (empty, sum) = if ring.contains(&NO_SITE) {
-            self.acceptances(state, a, |_, _| {})
-        } else {
-            self.acceptances_all(state, a, ring)
-        };
+        let (empty, sum) = self.acceptances(state, a, ring, |_, _| {});
         if empty == 0 {
             return 0.0;
         }
         factor * physics.roll_weight(empty, sum)
     }
 
-    /// [`Self::acceptances`] of a site whose eight neighbours are all on the
-    /// lattice (no wall check).
+    /// The number of empty neighbours of the cell at site `a` (whose Moore
+    /// neighbours are `ring`) and the sum of the acceptances of the moves to
+    /// them, in direction order; `each` sees every (target, acceptance).
     #[inline]
-    fn acceptances_all(&self, state: &State, a: u32, ring: [u32; 8]) -> (usize, f64) {
+    fn acceptances(
+        &self,
+        state: &State,
+        a: u32,
+        ring: [u32; 8],
+        mut each: impl FnMut(u32, f64),
+    ) -> (usize, f64) {
         let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
-        let (zero, values) = (self.table.zero, &self.table.values[..]);
-        let base = zero + i32::from(keys[a as usize]);
-        let mut empty = 0;
-        let mut sum = 0.0;
-        for (&s, &own) in ring.iter().zip(&self.own) {
-            if cells[s as usize] == NONE {
-                sum += values[(base + own - i32::from(keys[s as usize])) as usize];
-                empty += 1;
-            }
-        }
-        (empty, sum)
-    }
-
-    /// The number of empty neighbours of the cell at site `a` and the sum of
-    /// the acceptances of the moves to them, in direction order; `each`
-    /// sees every (target, acceptance).
-    #[inline]
-    fn acceptances(&self, state: &State, a: u32, mut each: impl FnMut(u32, f64)) -> (usize, f64) {
-        let (lattice, clusters, energy) = (&state.lattice, &state.clusters, &state.energy);
-        let (cells, keys) = (clusters.site_cells(), energy.keys());
         let at_cell = i32::from(keys[a as usize]);
-        let ring = lattice.moore_row(a);
         let mut empty = 0;
         let mut sum = 0.0;
         for (&s, &own) in ring.iter().zip(&self.own) {
@@ -468,7 +450,8 @@ impl RollWeights {
         let c = self.tree.find(u)? as u32;
         let mut targets = [(0u32, 0.0f64); 8];
         let mut k = 0;
-        let (_, sum) = self.acceptances(state, state.clusters.site_of(c), |s, acc| {
+        let a = state.clusters.site_of(c);
+        let (_, sum) = self.acceptances(state, a, state.lattice.moore_row(a), |s, acc| {
             targets[k] = (s, acc);
             k += 1;
         });
