@@ -159,14 +159,13 @@ impl EnergyField {
     /// cells one by one): counts and pairs are sums over pairs of cells, and
     /// a cell contributes nothing at its own site.
     pub fn shift(&mut self, lattice: &Lattice, s: u32, to: u32, dir: usize) {
-        let l = lattice.side() as i32;
-        let (x, y) = lattice.xy(s);
         let far = REACH + 1;
-        if x < far || y < far || x >= l - far || y >= l - far {
+        let Some((x, y)) = away_from_edges(lattice, s, far) else {
             self.remove(lattice, s);
             self.add(lattice, to);
             return;
-        }
+        };
+        let l = lattice.side() as i32;
         // The pairs of the moving cell: with the cells around `to` (its own
         // contribution there, in the class of the step, excluded) instead of
         // those around `s`.
@@ -199,11 +198,10 @@ impl EnergyField {
     /// so a key never wraps.
     #[inline]
     fn interior_rows(&mut self, lattice: &Lattice, s: u32, op: impl Fn(u16, u16) -> u16) -> bool {
-        let l = lattice.side() as i32;
-        let (x, y) = lattice.xy(s);
-        if x < REACH || y < REACH || x >= l - REACH || y >= l - REACH {
+        let Some((x, y)) = away_from_edges(lattice, s, REACH) else {
             return false;
-        }
+        };
+        let l = lattice.side() as i32;
         // A local copy, so the compiler sees that patterns and counts
         // cannot overlap and vectorises the byte loop.
         let rows = self.rows;
@@ -261,14 +259,13 @@ impl EnergyField {
     #[inline]
     pub fn moore_count(&self, s: u32) -> u32 {
         let key = self.keys[s as usize];
-        if self.neighbourhood == Neighbourhood::Rings {
-            // The top digit, without the other two.
-            return u32::from(key) / KEY_STRIDES[0] as u32;
-        }
-        let c = counts_of(key);
         match self.neighbourhood {
-            Neighbourhood::Rings => u32::from(c[0]),
-            Neighbourhood::Shells => u32::from(c[0]) + u32::from(c[1]),
+            // The top digit, without unpacking the other two.
+            Neighbourhood::Rings => u32::from(key) / KEY_STRIDES[0] as u32,
+            Neighbourhood::Shells => {
+                let c = counts_of(key);
+                u32::from(c[0]) + u32::from(c[1])
+            }
         }
     }
 
@@ -361,6 +358,16 @@ const ROWS: usize = 2 * REACH as usize + 1;
 /// Rows and columns of the union of a kernel and its copy one step away.
 const SHIFT_ROWS: usize = ROWS + 2;
 const SHIFT_COLS: usize = ROWS + 2;
+
+/// The coordinates of site `s` when it is at least `margin` sites from
+/// every edge (so a window of that reach around it needs no wrapping or
+/// clipping), else `None`.
+#[inline]
+fn away_from_edges(lattice: &Lattice, s: u32, margin: i32) -> Option<(i32, i32)> {
+    let l = lattice.side() as i32;
+    let (x, y) = lattice.xy(s);
+    (x >= margin && y >= margin && x < l - margin && y < l - margin).then_some((x, y))
+}
 
 /// Calls `f(site, class)` for every kernel site around `s` that exists.
 #[inline]
