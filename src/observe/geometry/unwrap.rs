@@ -475,6 +475,40 @@ mod tests {
         assert!(ring.spanning);
     }
 
+    /// A lattice of side `l` and distinct cells from `raw`: either the
+    /// positions themselves (mod l), or, with `cluster`, a random walk of
+    /// Moore steps chosen by them (a connected set, possibly across the
+    /// periodic edges; clamped at walls).
+    fn few_cells(
+        raw: &[(i64, i64)],
+        l: usize,
+        cluster: bool,
+        periodic: bool,
+    ) -> (Lattice, Vec<(i64, i64)>) {
+        let g = if periodic { torus(l) } else { walls(l) };
+        let li = l as i64;
+        let mut cells: Vec<(i64, i64)> = Vec::new();
+        let mut at = (raw[0].0 % li, raw[0].1 % li);
+        for &(a, b) in raw {
+            let p = if cluster {
+                let (dx, dy) = DIRS[(a + b) as usize % 8];
+                let next = (at.0 + i64::from(dx), at.1 + i64::from(dy));
+                if periodic {
+                    (next.0.rem_euclid(li), next.1.rem_euclid(li))
+                } else {
+                    (next.0.clamp(0, li - 1), next.1.clamp(0, li - 1))
+                }
+            } else {
+                (a % li, b % li)
+            };
+            at = p;
+            if !cells.contains(&p) {
+                cells.push(p);
+            }
+        }
+        (g, cells)
+    }
+
     proptest! {
         /// Arbitrary site sets (any number of components, holes, diagonal
         /// links), on walls and across the periodic edges: the grid's walk
@@ -504,25 +538,7 @@ mod tests {
             cluster in any::<bool>(),
             periodic in any::<bool>(),
         ) {
-            let g = if periodic { torus(l) } else { walls(l) };
-            let li = l as i64;
-            // Either random positions, or a random walk of Moore steps (a
-            // connected set, possibly across the periodic edges).
-            let mut cells: Vec<(i64, i64)> = Vec::new();
-            let mut at = (raw[0].0 % li, raw[0].1 % li);
-            for &(a, b) in &raw {
-                let p = if cluster {
-                    let d = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)][(a + b) as usize % 8];
-                    let next = (at.0 + d.0, at.1 + d.1);
-                    if periodic { (next.0.rem_euclid(li), next.1.rem_euclid(li)) } else { (next.0.clamp(0, li - 1), next.1.clamp(0, li - 1)) }
-                } else {
-                    (a % li, b % li)
-                };
-                at = p;
-                if !cells.contains(&p) {
-                    cells.push(p);
-                }
-            }
+            let (g, cells) = few_cells(&raw, l, cluster, periodic);
             agree(&g, &place(&g, &cells, 0, 0));
         }
 
@@ -536,23 +552,7 @@ mod tests {
             cluster in any::<bool>(),
             periodic in any::<bool>(),
         ) {
-            let g = if periodic { torus(l) } else { walls(l) };
-            let li = l as i64;
-            let mut cells: Vec<(i64, i64)> = Vec::new();
-            let mut at = (raw[0].0 % li, raw[0].1 % li);
-            for &(a, b) in &raw {
-                let p = if cluster {
-                    let d = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)][(a + b) as usize % 8];
-                    let next = (at.0 + d.0, at.1 + d.1);
-                    if periodic { (next.0.rem_euclid(li), next.1.rem_euclid(li)) } else { (next.0.clamp(0, li - 1), next.1.clamp(0, li - 1)) }
-                } else {
-                    (a % li, b % li)
-                };
-                at = p;
-                if !cells.contains(&p) {
-                    cells.push(p);
-                }
-            }
+            let (g, cells) = few_cells(&raw, l, cluster, periodic);
             agree(&g, &place(&g, &cells, 0, 0));
         }
     }
