@@ -54,6 +54,17 @@ fn one_sample(c: &mut Criterion) {
             b.iter(|| black_box((Sample::of(&sim.state, t), size_histogram(&sim.state))))
         });
     }
+    // The early phase of a large lattice (L = 1000, n0 = 50 000): many
+    // small clusters, where sampling costs most per sweep.
+    let mut params = Params::default();
+    (params.l, params.n0) = (1000, 50_000);
+    for t in [3u64, 30] {
+        let mut sim = Simulation::new(&params, EngineKind::Kmc).expect("valid parameters");
+        sim.advance(t as f64);
+        group.bench_with_input(BenchmarkId::new("kmc_L1000", t), &t, |b, &t| {
+            b.iter(|| black_box((Sample::of(&sim.state, t), size_histogram(&sim.state))))
+        });
+    }
     group.finish();
 }
 

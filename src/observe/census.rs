@@ -19,6 +19,7 @@
 //! [`super::geometry`]).
 
 use super::geometry::{ClusterShape, cluster_shape};
+use crate::model::lattice::Lattice;
 use crate::model::params::{CriticalSize, Params};
 use crate::model::state::State;
 
@@ -55,44 +56,96 @@ pub fn census(state: &State) -> Vec<Measured> {
 /// each to `f`, without collecting them.
 ///
 /// The sites of all clusters are first gathered cluster by cluster in one
-/// sequential pass over the cells (a counting sort by cluster id), so the
-/// state is read in order rather than through each cluster's member list;
-/// the sites of a cluster then come in increasing cell id, and every
-/// observable is independent of that order (see [`super::geometry`]).
-pub fn for_each_cluster(state: &State, mut f: impl FnMut(Measured)) {
-    let c = &state.clusters;
-    let ids = c.id_bound();
-    // A counting sort: first start[id + 1] = the number of cells of id, then
-    // start[id] = the first slot of id, which filling advances to the first
-    // slot of id + 1; so afterwards cluster id holds start[id - 1]..start[id]
-    // (0 for id = 0), without a second array of cursors.
-    let mut start = vec![0u32; ids + 1];
-    for cell in 0..c.cells() as u32 {
-        start[c.cluster_of(cell) as usize + 1] += 1;
-    }
-    for id in 0..ids {
-        start[id + 1] += start[id];
-    }
-    let mut sites = vec![0u32; c.cells()];
-    for (cell, &site) in c.cell_sites().iter().enumerate() {
-        let id = c.cluster_of(cell as u32) as usize;
-        sites[start[id] as usize] = site;
-        start[id] += 1;
-    }
-    let mut begin = 0;
-    for (id, &end) in start[..ids].iter().enumerate() {
-        let range = begin as usize..end as usize;
-        begin = end;
-        if range.is_empty() {
-            continue; // retired by a merge
+/// sequential pass over the cells ([`Grouped`]), so the state is read in
+/// order rather than through each cluster's member list; the sites of a
+/// cluster then come in increasing cell id, and every observable is
+/// independent of that order (see [`super::geometry`]).
+pub fn for_each_cluster(state: &State, f: impl FnMut(Measured)) {
+    let mut grouped = Grouped::default();
+    grouped.fill(state);
+    grouped.for_each_cluster(&state.lattice, &state.params, f);
+}
+
+/// The sites of a state's cells grouped by cluster id: all that a census
+/// reads, detached from the state, so that the clusters can be measured
+/// while the simulation goes on (see `run::observers::Timeseries`). Its
+/// buffers are kept between fills.
+#[derive(Debug, Default)]
+pub struct Grouped {
+    /// The sites of cluster id in `sites[end[id - 1]..end[id]]` (from 0 for
+    /// id = 0), in increasing cell id.
+    sites: Vec<u32>,
+    end: Vec<u32>,
+}
+
+impl Grouped {
+    /// Groups the cells of `state` (a counting sort by cluster id, O(cells
+    /// + ids)).
+    pub fn fill(&mut self, state: &State) {
+        let c = &state.clusters;
+        let ids = c.id_bound();
+        // A counting sort: first end[id + 1] = the number of cells of id,
+        // then end[id] = the first slot of id, which filling advances to
+        // the first slot of id + 1; so afterwards cluster id holds
+        // end[id - 1]..end[id], without a second array of cursors.
+        let end = &mut self.end;
+        end.clear();
+        end.resize(ids + 1, 0);
+        for cell in 0..c.cells() as u32 {
+            end[c.cluster_of(cell) as usize + 1] += 1;
         }
-        let n = range.len();
-        f(Measured {
-            id: id as u32,
-            aggregate: is_aggregate(&state.params, n),
-            mobile: crate::model::rates::mobile(state.params.n_c, n),
-            shape: cluster_shape(&state.lattice, &sites[range]),
-        });
+        for id in 0..ids {
+            end[id + 1] += end[id];
+        }
+        self.sites.clear();
+        self.sites.resize(c.cells(), 0);
+        for (cell, &site) in c.cell_sites().iter().enumerate() {
+            let id = c.cluster_of(cell as u32) as usize;
+            self.sites[end[id] as usize] = site;
+            end[id] += 1;
+        }
+        end.pop();
+    }
+
+    /// The sites, in the same order, with `mark` or-ed into the first site
+    /// of each cluster (the grouping's only trace; `mark` must be a bit no
+    /// site has).
+    pub fn into_marked(self, mark: u32) -> Vec<u32> {
+        let mut sites = self.sites;
+        let mut begin = 0;
+        for &end in &self.end {
+            if end > begin {
+                debug_assert_eq!(sites[begin as usize] & mark, 0);
+                sites[begin as usize] |= mark;
+            }
+            begin = end;
+        }
+        sites
+    }
+
+    /// Measures every cluster of the grouped cells (on `lattice`, under
+    /// `params`) in increasing id order and hands each to `f`.
+    pub fn for_each_cluster(
+        &self,
+        lattice: &Lattice,
+        params: &Params,
+        mut f: impl FnMut(Measured),
+    ) {
+        let mut begin = 0;
+        for (id, &end) in self.end.iter().enumerate() {
+            let range = begin as usize..end as usize;
+            begin = end;
+            if range.is_empty() {
+                continue; // retired by a merge
+            }
+            let n = range.len();
+            f(Measured {
+                id: id as u32,
+                aggregate: is_aggregate(params, n),
+                mobile: crate::model::rates::mobile(params.n_c, n),
+                shape: cluster_shape(lattice, &self.sites[range]),
+            });
+        }
     }
 }
 

@@ -32,8 +32,10 @@
 //! over an empty set is NaN, written `NaN`; so is D_ens when its fit cannot
 //! be made.
 
-use super::census::{Measured, for_each_cluster};
-use super::geometry::{ClusterShape, fractal_dimension_ensemble};
+use super::census::{Grouped, Measured, for_each_cluster, is_aggregate};
+use super::geometry::{ClusterShape, cluster_shape, fractal_dimension_ensemble};
+use crate::model::lattice::Lattice;
+use crate::model::params::Params;
 use crate::model::state::State;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
@@ -278,19 +280,100 @@ impl Sample {
     /// The observables of `state` at sample time `t`. O(n0 log n0); see
     /// [`super::census`].
     pub fn of(state: &State, t: u64) -> Sample {
-        let mut acc = Accumulator::new(state);
+        let mut acc = Accumulator::new(state.params.n_min);
         for_each_cluster(state, |m| acc.add(&m));
-        acc.sample(state, t)
+        acc.sample(&Scalars::of(state), t)
     }
 
     /// The observables of `state` at time `t` from its already computed
     /// census (so that observers sharing a sample time measure once).
     pub fn from_census(state: &State, t: u64, all: &[Measured]) -> Sample {
-        let mut acc = Accumulator::new(state);
+        let mut acc = Accumulator::new(state.params.n_min);
         for m in all {
             acc.add(m);
         }
-        acc.sample(state, t)
+        acc.sample(&Scalars::of(state), t)
+    }
+}
+
+/// The columns of a sample that are read off the state, not measured.
+#[derive(Clone, Copy, Debug)]
+struct Scalars {
+    clusters: usize,
+    largest: usize,
+    energy: f64,
+    moves: u64,
+    rolls: u64,
+}
+
+impl Scalars {
+    fn of(state: &State) -> Scalars {
+        Scalars {
+            clusters: state.clusters.count(),
+            largest: state.largest(),
+            energy: state.energy.total(),
+            moves: state.counters.moves,
+            rolls: state.counters.rolls,
+        }
+    }
+}
+
+/// All that the [`Sample`] of a state at time t reads, copied out of the
+/// state: the sites of the cells, cluster by cluster in increasing id (as
+/// a census groups them), the lattice's geometry, the parameters and a few
+/// counts. Taking a frame costs O(cells + ids); [`Frame::sample`] then
+/// measures it, later and possibly on another thread, while the simulation
+/// goes on, and gives the same row as [`Sample::of`] at the time it was
+/// taken (the clusters are added up in the same order).
+///
+/// A frame is 4 bytes per cell: the first site of each cluster carries
+/// [`FIRST`] (sites are below 2^31, `MAX_L`^2), instead of an array of
+/// cluster ends, which would be 4 more bytes per cluster id.
+#[derive(Debug)]
+pub struct Frame {
+    t: u64,
+    lattice: Lattice,
+    params: Params,
+    sites: Vec<u32>,
+    scalars: Scalars,
+}
+
+/// The mark of a cluster's first site in [`Frame`].
+const FIRST: u32 = 1 << 31;
+
+impl Frame {
+    /// The frame of `state` at time `t`.
+    pub fn take(state: &State, t: u64) -> Frame {
+        const _: () =
+            assert!(crate::model::params::MAX_L * crate::model::params::MAX_L < FIRST as usize);
+        let mut grouped = Grouped::default();
+        grouped.fill(state);
+        let sites = grouped.into_marked(FIRST);
+        Frame {
+            t,
+            lattice: state.lattice.clone(),
+            params: state.params.clone(),
+            sites,
+            scalars: Scalars::of(state),
+        }
+    }
+
+    /// The sample of the frame's state. O(n0 log n0).
+    pub fn sample(mut self) -> Sample {
+        let mut acc = Accumulator::new(self.params.n_min);
+        let sites = &mut self.sites;
+        let mut begin = 0;
+        while begin < sites.len() {
+            sites[begin] &= !FIRST;
+            let n = 1 + sites[begin + 1..]
+                .iter()
+                .position(|&s| s & FIRST != 0)
+                .unwrap_or(sites.len() - begin - 1);
+            let shape = cluster_shape(&self.lattice, &sites[begin..begin + n]);
+            acc.add_shape(&shape, is_aggregate(&self.params, n));
+            begin += n;
+        }
+        acc.sample(&self.scalars, self.t)
     }
 }
 
@@ -305,34 +388,38 @@ struct Accumulator {
 }
 
 impl Accumulator {
-    fn new(state: &State) -> Self {
+    fn new(n_min: usize) -> Self {
         Accumulator {
-            n_min: state.params.n_min,
+            n_min,
             ..Accumulator::default()
         }
     }
 
     fn add(&mut self, m: &Measured) {
-        self.all.add(&m.shape);
-        if m.aggregate {
-            self.aggregates.add(&m.shape);
+        self.add_shape(&m.shape, m.aggregate);
+    }
+
+    fn add_shape(&mut self, shape: &ClusterShape, aggregate: bool) {
+        self.all.add(shape);
+        if aggregate {
+            self.aggregates.add(shape);
         }
-        if m.shape.n >= self.n_min && m.shape.rg.is_finite() && m.shape.rg > 0.0 {
-            self.points.push((m.shape.n, m.shape.rg));
+        if shape.n >= self.n_min && shape.rg.is_finite() && shape.rg > 0.0 {
+            self.points.push((shape.n, shape.rg));
         }
     }
 
-    fn sample(&self, state: &State, t: u64) -> Sample {
+    fn sample(&self, scalars: &Scalars, t: u64) -> Sample {
         let (a, b, points) = (&self.aggregates, &self.all, &self.points);
         let usable = points.len();
         let dim = fractal_dimension_ensemble(points, self.n_min);
         Sample {
             t,
-            clusters: state.clusters.count(),
-            largest: state.largest(),
-            energy: state.energy.total(),
-            moves: state.counters.moves,
-            rolls: state.counters.rolls,
+            clusters: scalars.clusters,
+            largest: scalars.largest,
+            energy: scalars.energy,
+            moves: scalars.moves,
+            rolls: scalars.rolls,
             aggregates: a.count,
             area_perimeter: a.area_perimeter(),
             area_gyration: a.area_gyration(),

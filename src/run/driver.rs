@@ -23,6 +23,14 @@ pub trait Observer {
     /// Called once per sample time, with the state after the last action at
     /// or before `t`.
     fn observe(&mut self, t: u64, state: &State) -> std::io::Result<()>;
+
+    /// Writes out whatever `observe` left pending (an observer may finish a
+    /// record after `observe` returned, see `run::observers::Timeseries`).
+    /// [`run`] calls it before every checkpoint and before it returns, so a
+    /// checkpoint at time t always follows every record up to t on disk.
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// The one time filter: an observer that fires only at its own subset of
@@ -50,6 +58,10 @@ impl<O: Observer> Observer for AtTimes<O> {
         } else {
             Ok(())
         }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
     }
 }
 
@@ -174,11 +186,12 @@ pub fn run<E: Engine>(
     let every = opts.checkpoints.map(|c| c.every.max(1) as f64);
     // The first checkpoint time strictly after `t`.
     let next_checkpoint = |t: f64| every.map_or(f64::INFINITY, |e| ((t / e).floor() + 1.0) * e);
-    let save = |t: f64, sim: &Simulation<E>| -> Result<(), RunError> {
+    let save = |t: f64, sim: &Simulation<E>, observers: &mut [&mut dyn Observer]| {
         if let Some(c) = opts.checkpoints {
+            flush_all(observers)?;
             (c.save)(t as u64, sim)?;
         }
-        Ok(())
+        Ok::<(), RunError>(())
     };
     let stop_requested = || opts.stop.is_some_and(|f| f.load(Ordering::Relaxed));
     let mut actions: u64 = 0;
@@ -220,14 +233,18 @@ pub fn run<E: Engine>(
                 }
             });
             if let Some((action, error)) = failure {
+                // The records so far are valid: written out, best effort
+                // (the mismatch is the error to report).
+                let _ = flush_all(observers);
                 return Err(RunError::Invariant {
                     action,
                     time: sim.time(),
                     error,
                 });
             }
-            if engine_check_due {
-                check_everything(sim, actions)?;
+            if engine_check_due && let Err(e) = check_everything(sim, actions) {
+                let _ = flush_all(observers);
+                return Err(e);
             }
             if let Some(p) = opts.progress {
                 p(sim.time());
@@ -236,9 +253,10 @@ pub fn run<E: Engine>(
             // invariant check) let finish: the state is the one an
             // uninterrupted run has at this checkpoint either way.
             if sim.time() >= checkpoint && checkpoint < tf {
-                save(checkpoint, sim)?;
+                save(checkpoint, sim, observers)?;
             }
             if stop_requested() && sim.time() < tf {
+                flush_all(observers)?;
                 return Ok(RunEnd::Interrupted(sim.time()));
             }
         }
@@ -246,13 +264,20 @@ pub fn run<E: Engine>(
             obs.observe(t, &sim.state)?;
         }
         if tf > start && every.is_some_and(|e| tf % e == 0.0) {
-            save(tf, sim)?;
+            save(tf, sim, observers)?;
         }
         if stop_requested() && tf < t_end {
+            flush_all(observers)?;
             return Ok(RunEnd::Interrupted(sim.time()));
         }
     }
+    flush_all(observers)?;
     Ok(RunEnd::Finished)
+}
+
+/// [`Observer::flush`] of every observer, in order; the first error.
+fn flush_all(observers: &mut [&mut dyn Observer]) -> std::io::Result<()> {
+    observers.iter_mut().try_for_each(|o| o.flush())
 }
 
 /// The full recomputation of `--check-invariants`: the state and the

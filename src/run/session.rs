@@ -1030,19 +1030,21 @@ impl<O: Observer> WholeRows<O> {
     }
 }
 
-impl<O: Observer> Observer for WholeRows<O> {
-    fn observe(&mut self, t: u64, state: &crate::model::state::State) -> io::Result<()> {
-        let path = match &self.repair {
-            Repair::Truncate { path, .. } => path.clone(),
-            Repair::Remove { dir, path } => path(dir, t),
-        };
+impl<O: Observer> WholeRows<O> {
+    /// Runs `op` on the inner observer for the file `path`, and repairs the
+    /// folder when it fails.
+    fn guarded(
+        &mut self,
+        path: PathBuf,
+        op: impl FnOnce(&mut O) -> io::Result<()>,
+    ) -> io::Result<()> {
         let Some(inner) = self.inner.as_mut() else {
             return Err(io::Error::other(format!(
                 "{}: not written after an earlier failure",
                 path.display()
             )));
         };
-        let error = match inner.observe(t, state) {
+        let error = match op(inner) {
             Ok(()) => {
                 if let Repair::Truncate { path, whole } = &mut self.repair {
                     *whole = std::fs::metadata(&*path)?.len();
@@ -1071,6 +1073,29 @@ impl<O: Observer> Observer for WholeRows<O> {
             ),
         };
         Err(io::Error::new(error.kind(), message))
+    }
+}
+
+impl<O: Observer> Observer for WholeRows<O> {
+    fn observe(&mut self, t: u64, state: &crate::model::state::State) -> io::Result<()> {
+        let path = match &self.repair {
+            Repair::Truncate { path, .. } => path.clone(),
+            Repair::Remove { dir, path } => path(dir, t),
+        };
+        self.guarded(path, |inner| inner.observe(t, state))
+    }
+
+    /// A per-time file is whole once `observe` returns; an appended one
+    /// may have a row pending, whose failure cuts it back like one of
+    /// `observe`.
+    fn flush(&mut self) -> io::Result<()> {
+        match &self.repair {
+            Repair::Truncate { path, .. } => {
+                let path = path.clone();
+                self.guarded(path, |inner| inner.flush())
+            }
+            Repair::Remove { .. } => self.inner.as_mut().map_or(Ok(()), |inner| inner.flush()),
+        }
     }
 }
 
