@@ -36,6 +36,9 @@ const RING: [(i32, i32); 8] = [
     (-1, 0),
 ];
 
+/// The index in [`DIRS`](super::lattice::DIRS) of each position of [`RING`].
+const RING_DIRS: [usize; 8] = [0, 1, 2, 4, 7, 6, 5, 3];
+
 /// Number of Moore-connected groups formed by the occupied ring positions of
 /// an 8-bit mask (bit i = `RING[i]`), computed at compile time.
 const RING_GROUPS: [u8; 256] = ring_groups_table();
@@ -522,10 +525,10 @@ impl Clusters {
         // one of those 8 sites), form a single group without `from`.
         let mut mask = 0u32;
         let mut reps = [NO_SITE; 8];
-        for (i, &(dx, dy)) in RING.iter().enumerate() {
-            if let Some(q) = lattice.offset(from, dx, dy)
-                && (q == to || self.cluster_at(q) == id)
-            {
+        let row = lattice.moore_row(from);
+        for (i, &d) in RING_DIRS.iter().enumerate() {
+            let q = row[d];
+            if q != NO_SITE && (q == to || self.cluster_at(q) == id) {
                 mask |= 1 << i;
                 reps[i] = q;
             }
@@ -533,14 +536,16 @@ impl Clusters {
         if RING_GROUPS[mask as usize] <= 1 {
             return true;
         }
-        // One representative per local group.
-        let mut groups: Vec<u32> = Vec::with_capacity(4);
+        // One representative per local group (at most 4 on a ring of 8).
+        let mut groups = [NO_SITE; 4];
+        let mut count = 0;
         let mut seen = 0u32;
         for (i, &rep) in reps.iter().enumerate() {
             if mask & (1 << i) == 0 || seen & (1 << i) != 0 {
                 continue;
             }
-            groups.push(rep);
+            groups[count] = rep;
+            count += 1;
             // Flood the ring group of i.
             let mut todo = 1u32 << i;
             while todo != 0 {
@@ -560,7 +565,7 @@ impl Clusters {
                 }
             }
         }
-        groups[1..]
+        groups[1..count]
             .iter()
             .all(|&g| self.linked(lattice, id, from, to, groups[0], g))
     }
@@ -693,6 +698,15 @@ pub fn brute_components(lattice: &Lattice, sites: &[u32]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_ring_in_moore_directions_and_its_groups_fit_the_veto() {
+        for (i, &d) in RING_DIRS.iter().enumerate() {
+            assert_eq!(crate::model::lattice::DIRS[d], RING[i], "ring position {i}");
+        }
+        // `stays_connected` keeps one representative per group in 4 slots.
+        assert_eq!(RING_GROUPS.iter().max(), Some(&4));
+    }
     use crate::model::params::Boundary;
     use proptest::prelude::*;
 
