@@ -259,6 +259,20 @@ mod tests {
         }
     }
 
+    /// A fresh kmc run of [`params`] through `times`, observed by
+    /// `observer`.
+    fn run_from_start(times: &[u64], observer: &mut dyn Observer) {
+        let mut sim = Simulation::new(&params(), EngineKind::Kmc).unwrap();
+        run(
+            &mut sim,
+            times,
+            true,
+            &mut [observer],
+            &RunOptions::default(),
+        )
+        .unwrap();
+    }
+
     fn lines(path: &Path) -> usize {
         std::fs::read_to_string(path).unwrap().lines().count()
     }
@@ -267,31 +281,15 @@ mod tests {
     fn rows_measured_on_their_thread_are_those_of_sample_of_in_order() {
         let dir = tempfile::tempdir().unwrap();
         let times: Vec<u64> = (0..=30).step_by(3).collect();
-        let mut sim = Simulation::new(&params(), EngineKind::Kmc).unwrap();
         let mut series = Timeseries::open(dir.path(), false).unwrap();
-        run(
-            &mut sim,
-            &times,
-            true,
-            &mut [&mut series],
-            &RunOptions::default(),
-        )
-        .unwrap();
+        run_from_start(&times, &mut series);
         // `run` flushed: the last row is on disk before the observer goes.
         let path = dir.path().join("timeseries.csv");
         assert_eq!(lines(&path), times.len() + 1);
         drop(series);
 
-        let mut sim = Simulation::new(&params(), EngineKind::Kmc).unwrap();
         let mut record = ReplicaRecord::default();
-        run(
-            &mut sim,
-            &times,
-            true,
-            &mut [&mut record],
-            &RunOptions::default(),
-        )
-        .unwrap();
+        run_from_start(&times, &mut record);
         let expected = dir.path().join("expected.csv");
         let mut csv = CsvSeries::create(&expected).unwrap();
         for sample in &record.samples {
