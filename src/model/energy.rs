@@ -33,6 +33,16 @@ use super::params::{Boundary, Neighbourhood};
 /// 16 bits.
 pub const KEY_STRIDES: [i32; 3] = [35 * 51, 51, 1];
 
+/// One past the largest class sizes (8, 16, 24 of `rings`): every d_k of
+/// [`EnergyField::roll_diff`] lies within this of 0, so `d_k +
+/// DIFF_REACH[k]` is a digit of the mixed radix [`KEY_STRIDES`] (below 19,
+/// 35 and 51).
+pub const DIFF_REACH: [i32; 3] = [9, 17, 25];
+
+/// The key of the digits `DIFF_REACH`: the key of d = 0.
+pub const DIFF_ZERO: i32 =
+    KEY_STRIDES[0] * DIFF_REACH[0] + KEY_STRIDES[1] * DIFF_REACH[1] + DIFF_REACH[2];
+
 /// The key of counts `c` (see the module docs).
 #[inline]
 pub fn key_of(c: [u8; 3]) -> u16 {
@@ -82,6 +92,10 @@ pub struct EnergyField {
     /// to the key of the site at (c - REACH - 1, r - REACH - 1) from the
     /// cell's old site (wrapping: a decrement is the two's complement).
     shifts: [[[u16; SHIFT_COLS]; SHIFT_ROWS]; 8],
+    /// For each Moore direction, [`DIFF_ZERO`] plus the key of the moving
+    /// cell's own contribution to the counts at its target (1 in the class
+    /// of the direction): see [`EnergyField::roll_de_towards`].
+    own_offsets: [i32; 8],
     /// The key of every site.
     keys: Vec<u16>,
     pairs: [u64; 3],
@@ -114,12 +128,20 @@ impl EnergyField {
                 shift[r][c] = shift[r][c].wrapping_sub(stride);
             }
         }
+        let own_offsets = DIRS.map(|(dx, dy)| {
+            let mut own = [0; 3];
+            if let Some(k) = class_of(neighbourhood, dx, dy) {
+                own[k] = 1;
+            }
+            DIFF_ZERO + i32::from(key_of(own))
+        });
         EnergyField {
             eps,
             neighbourhood,
             kernel,
             rows,
             shifts,
+            own_offsets,
             keys: super::pages::filled(lattice.sites(), 0),
             pairs: [0; 3],
         }
@@ -229,6 +251,32 @@ impl EnergyField {
     #[inline]
     pub fn roll_de(&self, lattice: &Lattice, a: u32, s: u32) -> f64 {
         self.de_of(self.roll_diff(lattice, a, s))
+    }
+
+    /// [`EnergyField::roll_de`] of the move from `a` to its neighbour `s`
+    /// in direction `dir` (an index into `DIRS`), bit for bit, from the two
+    /// sites' keys: their difference plus the moving cell's own
+    /// contribution is the key of the d_k of [`EnergyField::roll_diff`],
+    /// offset by [`DIFF_REACH`] in each digit so that it is non-negative,
+    /// and one decode gives them back (no geometry, no decoding of the
+    /// two keys).
+    #[inline]
+    pub fn roll_de_towards(&self, a: u32, s: u32, dir: usize) -> f64 {
+        let v = i32::from(self.keys[a as usize]) - i32::from(self.keys[s as usize])
+            + self.own_offsets[dir];
+        let (high, low) = (v / KEY_STRIDES[0], v % KEY_STRIDES[0]);
+        let d = [
+            high - DIFF_REACH[0],
+            low / KEY_STRIDES[1] - DIFF_REACH[1],
+            low % KEY_STRIDES[1] - DIFF_REACH[2],
+        ];
+        debug_assert_eq!(d, {
+            let (dx, dy) = DIRS[dir];
+            let own = class_of(self.neighbourhood, dx, dy);
+            let (ca, cs) = (self.counts_at(a), self.counts_at(s));
+            std::array::from_fn(|k| ca[k] as i32 - (cs[k] as i32 - (own == Some(k)) as i32))
+        });
+        self.de_of(d)
     }
 
     /// The integers behind [`EnergyField::roll_de`]: for each class k,
@@ -532,6 +580,36 @@ mod tests {
                         slow.add(&lat, to);
                         assert_eq!(shifted.keys, slow.keys, "{nb:?} {boundary:?} {s} {dir}");
                         assert_eq!(shifted.pairs, slow.pairs, "{nb:?} {boundary:?} {s} {dir}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn roll_de_towards_is_roll_de_bit_for_bit() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(19);
+        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
+            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
+                let lat = Lattice::new(9, boundary);
+                for _ in 0..40 {
+                    let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.5)).collect();
+                    let mut f = EnergyField::new(&lat, nb, [3.0, -2.0, 0.7]);
+                    (0..81u32)
+                        .filter(|&s| occupied[s as usize])
+                        .for_each(|s| f.add(&lat, s));
+                    for a in (0..81u32).filter(|&a| occupied[a as usize]) {
+                        for d in 0..8 {
+                            let Some(s) = lat.neighbour(a, d).filter(|&s| !occupied[s as usize])
+                            else {
+                                continue;
+                            };
+                            assert_eq!(
+                                f.roll_de_towards(a, s, d).to_bits(),
+                                f.roll_de(&lat, a, s).to_bits(),
+                                "{nb:?} {boundary:?} {a} -> {s}"
+                            );
+                        }
                     }
                 }
             }

@@ -357,14 +357,15 @@ fn translate<R: Rng + ?Sized>(state: &mut State, id: u32, rng: &mut R) -> (Outco
 }
 
 /// The empty Moore neighbours of site `s`: their count k and the first k
-/// entries of the array.
+/// entries of the array, each with its direction (an index into
+/// [`lattice::DIRS`]).
 #[inline]
-pub fn empty_neighbours(lattice: &Lattice, clusters: &Clusters, s: u32) -> (usize, [u32; 8]) {
-    let mut empty = [0u32; 8];
+pub fn empty_neighbours(lattice: &Lattice, clusters: &Clusters, s: u32) -> (usize, [(u32, u8); 8]) {
+    let mut empty = [(0u32, 0u8); 8];
     let mut k = 0;
-    for nb in lattice.moore_row(s) {
+    for (d, nb) in lattice.moore_row(s).into_iter().enumerate() {
         if nb != lattice::NO_SITE && clusters.cell_at(nb).is_none() {
-            empty[k] = nb;
+            empty[k] = (nb, d as u8);
             k += 1;
         }
     }
@@ -387,8 +388,8 @@ fn roll<P: Physics, R: Rng + ?Sized>(
         state.counters.roll_no_site += 1;
         return (Outcome::NoSite { cell }, no_merge(id));
     }
-    let target = empty[rng.random_range(0..k)];
-    let de = state.energy.roll_de(&state.lattice, from, target);
+    let (target, dir) = empty[rng.random_range(0..k)];
+    let de = state.energy.roll_de_towards(from, target, dir as usize);
     if de > 0.0 && rng.random::<f64>() >= (-de).exp() {
         state.counters.roll_rejected += 1;
         return (Outcome::Rejected { cell, target }, no_merge(id));

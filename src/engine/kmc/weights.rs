@@ -46,7 +46,7 @@
 use super::super::SimRng;
 use super::super::tree::SumTree;
 use crate::model::clusters::NONE;
-use crate::model::energy::{EnergyField, KEY_STRIDES, key_of};
+use crate::model::energy::{DIFF_REACH, DIFF_ZERO, EnergyField, KEY_STRIDES, key_of};
 use crate::model::lattice::{DIRS, Lattice, NO_SITE};
 use crate::model::params::Boundary;
 use crate::model::params::Neighbourhood;
@@ -104,7 +104,7 @@ impl Rolling for AllRolling {
 /// min(1, exp(-dE)) at every energy difference a roll can have: dE depends
 /// on the state only through the integers d_k of
 /// [`EnergyField::roll_diff`], each within the size of its class. The table
-/// is indexed by the key of d + (9, 17, 25) in the field's mixed radix
+/// is indexed by the key of d + [`DIFF_REACH`] in the field's mixed radix
 /// ([`KEY_STRIDES`]): d_k runs one past its class size on either side, so
 /// the key of the cell's site minus the key of any neighbour plus the key of
 /// the cell's own contribution is an index, and a weight reads it from the
@@ -116,14 +116,10 @@ struct AcceptanceTable {
     values: Vec<f64>,
 }
 
-/// The offsets of d in the table: one past the largest class sizes (8, 16,
-/// 24, of `rings`).
-const TABLE_REACH: [i32; 3] = [9, 17, 25];
-
 impl AcceptanceTable {
     fn new(energy: &EnergyField) -> AcceptanceTable {
-        let [r0, r1, r2] = TABLE_REACH;
-        let zero = KEY_STRIDES[0] * r0 + KEY_STRIDES[1] * r1 + r2;
+        let [r0, r1, r2] = DIFF_REACH;
+        let zero = DIFF_ZERO;
         let mut values = Vec::with_capacity((2 * r0 as usize + 1) * KEY_STRIDES[0] as usize);
         for d0 in -r0..=r0 {
             for d1 in -r1..=r1 {
