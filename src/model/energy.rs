@@ -509,6 +509,15 @@ mod tests {
         assert!(key_of([8, 16, 24]) as i32 == 8 * KEY_STRIDES[0] + 16 * 51 + 24);
     }
 
+    /// The field of a cell at every site where `occupied` says so.
+    fn field_of(lat: &Lattice, nb: Neighbourhood, eps: [f64; 3], occupied: &[bool]) -> EnergyField {
+        let mut f = EnergyField::new(lat, nb, eps);
+        (0..occupied.len() as u32)
+            .filter(|&s| occupied[s as usize])
+            .for_each(|s| f.add(lat, s));
+        f
+    }
+
     #[test]
     fn moore_count_counts_the_occupied_moore_neighbours() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
@@ -516,10 +525,7 @@ mod tests {
             for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
                 let lat = Lattice::new(9, boundary);
                 let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.4)).collect();
-                let mut f = EnergyField::new(&lat, nb, [1.0; 3]);
-                (0..81u32)
-                    .filter(|&s| occupied[s as usize])
-                    .for_each(|s| f.add(&lat, s));
+                let f = field_of(&lat, nb, [1.0; 3], &occupied);
                 for s in 0..81u32 {
                     let brute = lat
                         .moore_row(s)
@@ -594,10 +600,7 @@ mod tests {
                 let lat = Lattice::new(9, boundary);
                 for _ in 0..40 {
                     let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.5)).collect();
-                    let mut f = EnergyField::new(&lat, nb, [3.0, -2.0, 0.7]);
-                    (0..81u32)
-                        .filter(|&s| occupied[s as usize])
-                        .for_each(|s| f.add(&lat, s));
+                    let f = field_of(&lat, nb, [3.0, -2.0, 0.7], &occupied);
                     for a in (0..81u32).filter(|&a| occupied[a as usize]) {
                         for d in 0..8 {
                             let Some(s) = lat.neighbour(a, d).filter(|&s| !occupied[s as usize])
