@@ -160,10 +160,26 @@ impl Lattice {
         self.moore_row(s).map(|n| (n != NO_SITE).then_some(n))
     }
 
-    /// [`Lattice::moore_row`] of a site on an edge.
+    /// [`Lattice::moore_row`] of a site on an edge: its coordinates once,
+    /// then each neighbour's by one step of wrapping (or a wall test), not a
+    /// division and two remainders per direction as [`Lattice::offset`].
     #[inline(never)]
     fn edge_row(&self, s: u32) -> [u32; 8] {
-        DIRS.map(|(dx, dy)| self.offset(s, dx, dy).unwrap_or(NO_SITE))
+        let l = self.l as i32;
+        let (x, y) = self.xy(s);
+        let periodic = self.boundary == Boundary::Periodic;
+        // A coordinate one step off the lattice: wrapped, or `None` at a
+        // wall.
+        let fold = |v: i32| match v {
+            -1 if periodic => Some(l - 1),
+            v if v == l && periodic => Some(0),
+            v if (0..l).contains(&v) => Some(v),
+            _ => None,
+        };
+        DIRS.map(|(dx, dy)| match (fold(x + dx), fold(y + dy)) {
+            (Some(nx), Some(ny)) => self.site(nx, ny),
+            _ => NO_SITE,
+        })
     }
 
     /// Minimal-image displacement from `a` to `b` (plain difference on walls).
@@ -223,6 +239,22 @@ mod tests {
                         (wrap(bx - ax), wrap(by - ay)),
                         "L = {l}, {a} -> {b}"
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn moore_rows_are_the_offsets_at_every_site() {
+        for l in [1usize, 2, 3, 4, 7] {
+            for boundary in [Boundary::Periodic, Boundary::Walls] {
+                let lat = Lattice::new(l, boundary);
+                for s in 0..lat.sites() as u32 {
+                    let want = DIRS.map(|(dx, dy)| lat.offset(s, dx, dy).unwrap_or(NO_SITE));
+                    assert_eq!(lat.moore_row(s), want, "L = {l}, {boundary:?}, site {s}");
+                    for (d, &w) in want.iter().enumerate() {
+                        assert_eq!(lat.neighbour(s, d), (w != NO_SITE).then_some(w));
+                    }
                 }
             }
         }
