@@ -270,12 +270,7 @@ impl EnergyField {
             low / KEY_STRIDES[1] - DIFF_REACH[1],
             low % KEY_STRIDES[1] - DIFF_REACH[2],
         ];
-        debug_assert_eq!(d, {
-            let (dx, dy) = DIRS[dir];
-            let own = class_of(self.neighbourhood, dx, dy);
-            let (ca, cs) = (self.counts_at(a), self.counts_at(s));
-            std::array::from_fn(|k| ca[k] as i32 - (cs[k] as i32 - (own == Some(k)) as i32))
-        });
+        debug_assert_eq!(d, self.diff_towards(a, s, DIRS[dir]));
         self.de_of(d)
     }
 
@@ -285,7 +280,13 @@ impl EnergyField {
     /// |d_k| never exceeds the size of class k ([`EnergyField::class_sizes`]).
     #[inline]
     pub fn roll_diff(&self, lattice: &Lattice, a: u32, s: u32) -> [i32; 3] {
-        let (dx, dy) = lattice.delta(a, s);
+        self.diff_towards(a, s, lattice.delta(a, s))
+    }
+
+    /// [`EnergyField::roll_diff`] of the move from `a` to `s`, its
+    /// neighbour at offset (`dx`, `dy`), from the counts.
+    #[inline]
+    fn diff_towards(&self, a: u32, s: u32, (dx, dy): (i32, i32)) -> [i32; 3] {
         let own = class_of(self.neighbourhood, dx, dy);
         let (ca, cs) = (self.counts_at(a), self.counts_at(s));
         std::array::from_fn(|k| ca[k] as i32 - (cs[k] as i32 - (own == Some(k)) as i32))
@@ -509,6 +510,15 @@ mod tests {
         assert!(key_of([8, 16, 24]) as i32 == 8 * KEY_STRIDES[0] + 16 * 51 + 24);
     }
 
+    /// Runs `f` on every boundary and neighbourhood.
+    fn for_each_case(mut f: impl FnMut(Boundary, Neighbourhood)) {
+        for boundary in [Boundary::Periodic, Boundary::Walls] {
+            for nb in [Neighbourhood::Rings, Neighbourhood::Shells] {
+                f(boundary, nb);
+            }
+        }
+    }
+
     /// The field of a cell at every site where `occupied` says so.
     fn field_of(lat: &Lattice, nb: Neighbourhood, eps: [f64; 3], occupied: &[bool]) -> EnergyField {
         let mut f = EnergyField::new(lat, nb, eps);
@@ -521,45 +531,41 @@ mod tests {
     #[test]
     fn moore_count_counts_the_occupied_moore_neighbours() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
-        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
-            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
-                let lat = Lattice::new(9, boundary);
-                let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.4)).collect();
-                let f = field_of(&lat, nb, [1.0; 3], &occupied);
-                for s in 0..81u32 {
-                    let brute = lat
-                        .moore_row(s)
-                        .iter()
-                        .filter(|&&q| q != NO_SITE && occupied[q as usize])
-                        .count();
-                    assert_eq!(
-                        f.moore_count(s) as usize,
-                        brute,
-                        "{nb:?} {boundary:?} site {s}"
-                    );
-                }
+        for_each_case(|boundary, nb| {
+            let lat = Lattice::new(9, boundary);
+            let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.4)).collect();
+            let f = field_of(&lat, nb, [1.0; 3], &occupied);
+            for s in 0..81u32 {
+                let brute = lat
+                    .moore_row(s)
+                    .iter()
+                    .filter(|&&q| q != NO_SITE && occupied[q as usize])
+                    .count();
+                assert_eq!(
+                    f.moore_count(s) as usize,
+                    brute,
+                    "{nb:?} {boundary:?} site {s}"
+                );
             }
-        }
+        });
     }
 
     #[test]
     fn interior_rows_equal_the_kernel_loop() {
-        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
-            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
-                let lat = Lattice::new(9, boundary);
-                for s in 0..81 {
-                    let mut fast = EnergyField::new(&lat, nb, [1.0; 3]);
-                    fast.add(&lat, s);
-                    let mut slow = EnergyField::new(&lat, nb, [1.0; 3]);
-                    for_kernel(&slow.kernel, &lat, s, |site, k| {
-                        slow.keys[site] += KEY_STRIDES[k] as u16
-                    });
-                    assert_eq!(fast.keys, slow.keys, "{nb:?} {boundary:?} site {s}");
-                    fast.remove(&lat, s);
-                    assert!(fast.keys.iter().all(|&c| c == 0));
-                }
+        for_each_case(|boundary, nb| {
+            let lat = Lattice::new(9, boundary);
+            for s in 0..81 {
+                let mut fast = EnergyField::new(&lat, nb, [1.0; 3]);
+                fast.add(&lat, s);
+                let mut slow = EnergyField::new(&lat, nb, [1.0; 3]);
+                for_kernel(&slow.kernel, &lat, s, |site, k| {
+                    slow.keys[site] += KEY_STRIDES[k] as u16
+                });
+                assert_eq!(fast.keys, slow.keys, "{nb:?} {boundary:?} site {s}");
+                fast.remove(&lat, s);
+                assert!(fast.keys.iter().all(|&c| c == 0));
             }
-        }
+        });
     }
 
     #[test]
@@ -568,89 +574,82 @@ mod tests {
         // neighbourhoods and boundaries, onto empty and occupied sites (a
         // translation moves its cells one at a time).
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
-            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
-                let lat = Lattice::new(13, boundary);
-                let occupied: Vec<u32> = (0..169).filter(|_| rng.random_bool(0.3)).collect();
-                let mut field = EnergyField::new(&lat, nb, [3.0, 2.0, 1.0]);
-                occupied.iter().for_each(|&s| field.add(&lat, s));
-                for &s in &occupied {
-                    for (dir, _) in DIRS.iter().enumerate() {
-                        let Some(to) = lat.neighbour(s, dir) else {
-                            continue;
-                        };
-                        let mut shifted = field.clone();
-                        shifted.shift(&lat, s, to, dir);
-                        let mut slow = field.clone();
-                        slow.remove(&lat, s);
-                        slow.add(&lat, to);
-                        assert_eq!(shifted.keys, slow.keys, "{nb:?} {boundary:?} {s} {dir}");
-                        assert_eq!(shifted.pairs, slow.pairs, "{nb:?} {boundary:?} {s} {dir}");
-                    }
+        for_each_case(|boundary, nb| {
+            let lat = Lattice::new(13, boundary);
+            let occupied: Vec<u32> = (0..169).filter(|_| rng.random_bool(0.3)).collect();
+            let mut field = EnergyField::new(&lat, nb, [3.0, 2.0, 1.0]);
+            occupied.iter().for_each(|&s| field.add(&lat, s));
+            for &s in &occupied {
+                for (dir, _) in DIRS.iter().enumerate() {
+                    let Some(to) = lat.neighbour(s, dir) else {
+                        continue;
+                    };
+                    let mut shifted = field.clone();
+                    shifted.shift(&lat, s, to, dir);
+                    let mut slow = field.clone();
+                    slow.remove(&lat, s);
+                    slow.add(&lat, to);
+                    assert_eq!(shifted.keys, slow.keys, "{nb:?} {boundary:?} {s} {dir}");
+                    assert_eq!(shifted.pairs, slow.pairs, "{nb:?} {boundary:?} {s} {dir}");
                 }
             }
-        }
+        });
     }
 
     #[test]
     fn roll_de_towards_is_roll_de_bit_for_bit() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(19);
-        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
-            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
-                let lat = Lattice::new(9, boundary);
-                for _ in 0..40 {
-                    let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.5)).collect();
-                    let f = field_of(&lat, nb, [3.0, -2.0, 0.7], &occupied);
-                    for a in (0..81u32).filter(|&a| occupied[a as usize]) {
-                        for d in 0..8 {
-                            let Some(s) = lat.neighbour(a, d).filter(|&s| !occupied[s as usize])
-                            else {
-                                continue;
-                            };
-                            assert_eq!(
-                                f.roll_de_towards(a, s, d).to_bits(),
-                                f.roll_de(&lat, a, s).to_bits(),
-                                "{nb:?} {boundary:?} {a} -> {s}"
-                            );
-                        }
+        for_each_case(|boundary, nb| {
+            let lat = Lattice::new(9, boundary);
+            for _ in 0..40 {
+                let occupied: Vec<bool> = (0..81).map(|_| rng.random_bool(0.5)).collect();
+                let f = field_of(&lat, nb, [3.0, -2.0, 0.7], &occupied);
+                for a in (0..81u32).filter(|&a| occupied[a as usize]) {
+                    for d in 0..8 {
+                        let Some(s) = lat.neighbour(a, d).filter(|&s| !occupied[s as usize]) else {
+                            continue;
+                        };
+                        assert_eq!(
+                            f.roll_de_towards(a, s, d).to_bits(),
+                            f.roll_de(&lat, a, s).to_bits(),
+                            "{nb:?} {boundary:?} {a} -> {s}"
+                        );
                     }
                 }
             }
-        }
+        });
     }
 
     #[test]
     fn roll_de_equals_change_of_brute_force_pair_energy() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-        for &boundary in &[Boundary::Periodic, Boundary::Walls] {
-            for &nb in &[Neighbourhood::Rings, Neighbourhood::Shells] {
-                let lat = Lattice::new(8, boundary);
-                let eps = [3.0, 2.0, 0.5];
-                for _ in 0..200 {
-                    let mut occ: Vec<u32> = (0..64).filter(|_| rng.random_bool(0.3)).collect();
-                    if occ.is_empty() {
-                        continue;
-                    }
-                    let mut field = EnergyField::new(&lat, nb, eps);
-                    occ.iter().for_each(|&s| field.add(&lat, s));
-                    let i = rng.random_range(0..occ.len());
-                    let a = occ[i];
-                    let empty: Vec<u32> = (0..8)
-                        .filter_map(|d| lat.neighbour(a, d))
-                        .filter(|s| !occ.contains(s))
-                        .collect();
-                    let Some(&s) = empty.first() else { continue };
-                    let before = brute_total_energy(&lat, nb, eps, &occ);
-                    assert_eq!(field.total(), before);
-                    let de = field.roll_de(&lat, a, s);
-                    occ[i] = s;
-                    let after = brute_total_energy(&lat, nb, eps, &occ);
-                    assert!((after - before - de).abs() < 1e-9, "{nb:?} {boundary:?}");
-                    field.remove(&lat, a);
-                    field.add(&lat, s);
-                    assert_eq!(field.total(), after);
+        for_each_case(|boundary, nb| {
+            let lat = Lattice::new(8, boundary);
+            let eps = [3.0, 2.0, 0.5];
+            for _ in 0..200 {
+                let mut occ: Vec<u32> = (0..64).filter(|_| rng.random_bool(0.3)).collect();
+                if occ.is_empty() {
+                    continue;
                 }
+                let mut field = EnergyField::new(&lat, nb, eps);
+                occ.iter().for_each(|&s| field.add(&lat, s));
+                let i = rng.random_range(0..occ.len());
+                let a = occ[i];
+                let empty: Vec<u32> = (0..8)
+                    .filter_map(|d| lat.neighbour(a, d))
+                    .filter(|s| !occ.contains(s))
+                    .collect();
+                let Some(&s) = empty.first() else { continue };
+                let before = brute_total_energy(&lat, nb, eps, &occ);
+                assert_eq!(field.total(), before);
+                let de = field.roll_de(&lat, a, s);
+                occ[i] = s;
+                let after = brute_total_energy(&lat, nb, eps, &occ);
+                assert!((after - before - de).abs() < 1e-9, "{nb:?} {boundary:?}");
+                field.remove(&lat, a);
+                field.add(&lat, s);
+                assert_eq!(field.total(), after);
             }
-        }
+        });
     }
 }
