@@ -61,16 +61,13 @@ pub fn census(state: &State) -> Vec<Measured> {
 /// cluster then come in increasing cell id, and every observable is
 /// independent of that order (see [`super::geometry`]).
 pub fn for_each_cluster(state: &State, f: impl FnMut(Measured)) {
-    let mut grouped = Grouped::default();
-    grouped.fill(state);
-    grouped.for_each_cluster(&state.lattice, &state.params, f);
+    Grouped::of(state).for_each_cluster(&state.lattice, &state.params, f);
 }
 
 /// The sites of a state's cells grouped by cluster id: all that a census
 /// reads, detached from the state, so that the clusters can be measured
-/// while the simulation goes on (see `run::observers::Timeseries`). Its
-/// buffers are kept between fills.
-#[derive(Debug, Default)]
+/// while the simulation goes on (see `run::observers::Timeseries`).
+#[derive(Debug)]
 pub struct Grouped {
     /// The sites of cluster id in `sites[end[id - 1]..end[id]]` (from 0 for
     /// id = 0), in increasing cell id.
@@ -79,32 +76,30 @@ pub struct Grouped {
 }
 
 impl Grouped {
-    /// Groups the cells of `state` (a counting sort by cluster id, O(cells
-    /// + ids)).
-    pub fn fill(&mut self, state: &State) {
+    /// The cells of `state`, grouped (a counting sort by cluster id,
+    /// O(cells + ids)).
+    pub fn of(state: &State) -> Grouped {
         let c = &state.clusters;
         let ids = c.id_bound();
         // A counting sort: first end[id + 1] = the number of cells of id,
         // then end[id] = the first slot of id, which filling advances to
         // the first slot of id + 1; so afterwards cluster id holds
         // end[id - 1]..end[id], without a second array of cursors.
-        let end = &mut self.end;
-        end.clear();
-        end.resize(ids + 1, 0);
+        let mut end = vec![0u32; ids + 1];
         for cell in 0..c.cells() as u32 {
             end[c.cluster_of(cell) as usize + 1] += 1;
         }
         for id in 0..ids {
             end[id + 1] += end[id];
         }
-        self.sites.clear();
-        self.sites.resize(c.cells(), 0);
+        let mut sites = vec![0u32; c.cells()];
         for (cell, &site) in c.cell_sites().iter().enumerate() {
             let id = c.cluster_of(cell as u32) as usize;
-            self.sites[end[id] as usize] = site;
+            sites[end[id] as usize] = site;
             end[id] += 1;
         }
         end.pop();
+        Grouped { sites, end }
     }
 
     /// The sites, in the same order, with `mark` or-ed into the first site

@@ -346,9 +346,7 @@ impl Frame {
     pub fn take(state: &State, t: u64) -> Frame {
         const _: () =
             assert!(crate::model::params::MAX_L * crate::model::params::MAX_L < FIRST as usize);
-        let mut grouped = Grouped::default();
-        grouped.fill(state);
-        let sites = grouped.into_marked(FIRST);
+        let sites = Grouped::of(state).into_marked(FIRST);
         Frame {
             t,
             lattice: state.lattice.clone(),
