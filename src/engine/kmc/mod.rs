@@ -34,6 +34,7 @@
 //! change updates the weights within reach + 1 of each site that changed
 //! ([`weights`]), a merge the weights of the merged cluster.
 
+mod lanes;
 pub mod weights;
 
 use super::catalogue::{PartsError, SizeClasses};
@@ -437,5 +438,55 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> Engine for EventEngine<P, S
         self.rolls.check::<P, R>(state, &self.physics)?;
         self.attempts.check()?;
         self.movers.check()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::params::Params;
+    use rand::SeedableRng;
+
+    /// A run with the vector path of the weights ([`lanes`]) and one without
+    /// take the same actions, event by event, to the same state.
+    #[test]
+    fn runs_with_and_without_the_vector_path_are_the_same() {
+        // n_c = 3: most cells soon sit in clusters that roll rejection-free.
+        let params = Params {
+            l: 40,
+            n0: 320,
+            n_c: crate::model::params::CriticalSize::Finite(3),
+            ..Params::default()
+        };
+        let start = State::new(&params, &mut SimRng::seed_from_u64(5)).expect("a valid state");
+        let run = |lanes: bool| {
+            let mut state = start.clone();
+            let mut kmc = Kmc::new(&state, 0.0);
+            if !lanes {
+                kmc.rolls = kmc.rolls.clone().without_lanes();
+            }
+            let mut rng = SimRng::seed_from_u64(6);
+            let mut actions = Vec::new();
+            let mut rolls = 0;
+            while rolls < 4000 {
+                let Some(action) = kmc.step(&mut state, &mut rng) else {
+                    break;
+                };
+                rolls += usize::from(matches!(action.outcome, Outcome::Rolled { .. }));
+                actions.push(format!("{action:?}"));
+            }
+            kmc.check_invariants(&state).expect("invariants hold");
+            assert!(kmc.weighted_count > 0, "no cluster rolled rejection-free");
+            (
+                actions,
+                state.clusters.occupied_sites().collect::<Vec<_>>(),
+                kmc.rolls.has_lanes(),
+            )
+        };
+        let (with, without) = (run(true), run(false));
+        assert!(!without.2);
+        assert_eq!(with.0.len(), without.0.len());
+        assert!(with.0 == without.0, "the two runs' actions differ");
+        assert_eq!(with.1, without.1);
     }
 }

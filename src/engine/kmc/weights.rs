@@ -40,11 +40,17 @@
 //! every pick are the same whether the tree was kept up to date or rebuilt
 //! from a checkpoint.
 //!
+//! **The ring of a cell** (its 8 neighbours' occupancy and keys, and the
+//! acceptances of the moves to the empty ones) is read by [`super::lanes`]
+//! in a few AVX2 instructions where the processor has them, one neighbour
+//! at a time elsewhere, with the same bits either way.
+//!
 //! Costs: a weight is O(1) (8 neighbours, one table lookup per empty one);
 //! touching a site scans (2 (reach + 1) + 1)^2 sites; a pick is O(log n0).
 
 use super::super::SimRng;
 use super::super::tree::SumTree;
+use super::lanes::{self, Lanes};
 use crate::model::clusters::NONE;
 use crate::model::energy::{DIFF_REACH, DIFF_ZERO, EnergyField, KEY_STRIDES, key_of};
 use crate::model::lattice::{DIRS, Lattice, NO_SITE};
@@ -254,7 +260,7 @@ impl TileBits {
     /// Calls `f(site, x, y)` for every marked site in the window of
     /// unwrapped columns `x_lo..=x_hi` and rows `y_lo..=y_hi`, each site
     /// once, with its (wrapped) coordinates.
-    #[inline]
+    #[inline(always)]
     fn for_each_in(
         &self,
         [x_lo, x_hi, y_lo, y_hi]: [i32; 4],
@@ -325,6 +331,9 @@ pub struct RollWeights {
     /// drops repeats: no per-cell mark).
     dirty: Vec<u32>,
     batch: Vec<(usize, f64)>,
+    /// The vector path for a cell's ring, when the processor has it
+    /// ([`Lanes`]: same bits as the path one neighbour at a time).
+    lanes: Option<Lanes>,
 }
 
 impl RollWeights {
@@ -332,6 +341,7 @@ impl RollWeights {
     pub fn build<P: Physics, R: Rolling>(state: &State, physics: &P) -> RollWeights {
         let energy = &state.energy;
         let table = AcceptanceTable::shared(energy);
+        let zero = table.zero;
         let own = DIRS.map(|(dx, dy)| {
             let mut o = [0; 3];
             if let Some(k) = crate::model::energy::class_of(state.params.neighbourhood, dx, dy) {
@@ -347,6 +357,7 @@ impl RollWeights {
             sites: TileBits::new(&state.lattice),
             dirty: Vec::new(),
             batch: Vec::new(),
+            lanes: Lanes::detect(&state.lattice, own, zero),
         };
         let tree = SumTree::from_fn(state.clusters.cells(), |c| {
             let weight = w.weight::<P, R>(state, physics, c as u32);
@@ -389,7 +400,7 @@ impl RollWeights {
     }
 
     /// [`Self::site_weight`] of site `a` at coordinates (`x`, `y`).
-    #[inline]
+    #[inline(always)]
     fn site_weight_xy<P: Physics>(
         &self,
         state: &State,
@@ -405,8 +416,17 @@ impl RollWeights {
         if state.energy.moore_count(a) == 8 {
             return 0.0;
         }
-        let ring = state.lattice.moore_row_xy(a, x, y);
-        let (empty, sum) = self.acceptances(state, a, ring, |_, _| {});
+        let sum = self
+            .lanes
+            .as_ref()
+            .and_then(|lanes| lanes.ring_sum(state, &self.table.values, a, x, y));
+        let (empty, sum) = match sum {
+            Some(sum) => sum,
+            None => {
+                let ring = state.lattice.moore_row_xy(a, x, y);
+                self.acceptances(state, a, ring, |_, _| {})
+            }
+        };
         if empty == 0 {
             return 0.0;
         }
@@ -440,6 +460,15 @@ impl RollWeights {
         (empty, sum)
     }
 
+    /// [`Lanes::ring`] of the cell at site `a` = (`x`, `y`), when the
+    /// vector path is available and takes the site.
+    #[inline]
+    fn ring_lanes(&self, state: &State, a: u32, x: i32, y: i32) -> Option<([f64; 8], u32)> {
+        self.lanes
+            .as_ref()?
+            .ring(state, &self.table.values, a, x, y)
+    }
+
     /// Picks a rolling move at cumulative weight `u` (0 <= u < total): the
     /// cell by its weight, then its target by acceptance (one more draw).
     pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<(u32, u32)> {
@@ -447,10 +476,26 @@ impl RollWeights {
         let mut targets = [(0u32, 0.0f64); 8];
         let mut k = 0;
         let a = state.clusters.site_of(c);
-        let (_, sum) = self.acceptances(state, a, state.lattice.moore_row(a), |s, acc| {
-            targets[k] = (s, acc);
-            k += 1;
-        });
+        let (x, y) = state.lattice.xy(a);
+        let sum = match (self.lanes, self.ring_lanes(state, a, x, y)) {
+            (Some(lanes), Some((acc, mask))) => {
+                for (d, &acc) in acc.iter().enumerate() {
+                    if mask & (1 << d) != 0 {
+                        targets[k] = (lanes.neighbour(a, d), acc);
+                        k += 1;
+                    }
+                }
+                lanes::sum(&acc)
+            }
+            _ => {
+                let ring = state.lattice.moore_row_xy(a, x, y);
+                let (_, sum) = self.acceptances(state, a, ring, |s, acc| {
+                    targets[k] = (s, acc);
+                    k += 1;
+                });
+                sum
+            }
+        };
         let mut v = rng.random::<f64>() * sum;
         let targets = &targets[..k];
         // Rounding can leave v just past the last acceptance: the last
@@ -505,6 +550,35 @@ impl RollWeights {
     /// `y_lo..=y_hi`, each met once; on a lattice narrower than the window,
     /// which would meet cells twice, it marks them instead, for `flush`.
     fn update_window<P: Physics, R: Rolling>(
+        &mut self,
+        state: &State,
+        physics: &P,
+        window: [i32; 4],
+    ) {
+        if self.lanes.is_some() {
+            // SAFETY: a `Lanes` exists only where the processor has AVX2.
+            unsafe { self.update_window_avx2::<P, R>(state, physics, window) }
+        } else {
+            self.update_window_in::<P, R>(state, physics, window)
+        }
+    }
+
+    /// [`Self::update_window`] compiled for AVX2, so that the window's
+    /// weights around the vector path are too (2 % of a compaction run,
+    /// measured); only called where the processor has it.
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
+    unsafe fn update_window_avx2<P: Physics, R: Rolling>(
+        &mut self,
+        state: &State,
+        physics: &P,
+        window: [i32; 4],
+    ) {
+        self.update_window_in::<P, R>(state, physics, window)
+    }
+
+    /// The body of [`Self::update_window`].
+    #[inline(always)]
+    fn update_window_in<P: Physics, R: Rolling>(
         &mut self,
         state: &State,
         physics: &P,
@@ -713,5 +787,130 @@ impl RollWeights {
             )));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+impl RollWeights {
+    /// The same weights read one neighbour at a time (no vector path).
+    pub(super) fn without_lanes(mut self) -> RollWeights {
+        self.lanes = None;
+        self
+    }
+
+    /// Whether the vector path is in use.
+    pub(super) fn has_lanes(&self) -> bool {
+        self.lanes.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::params::{CriticalSize, Params};
+    use crate::model::rules::Model;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// Random states over both boundaries and neighbourhoods, several sides
+    /// (down to lattices with one interior site or none) and densities, and
+    /// bindings with zero and negative entries.
+    fn for_each_state(mut f: impl FnMut(&State)) {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(29);
+        for boundary in [Boundary::Periodic, Boundary::Walls] {
+            for neighbourhood in [Neighbourhood::Rings, Neighbourhood::Shells] {
+                for eps in [[3.0, 2.0, 1.0], [0.0, 1.5, -0.7], [-1.0, 0.0, 2.0]] {
+                    for l in [3, 4, 6, 11] {
+                        for density in [0.3, 0.6] {
+                            let lattice = Lattice::new(l, boundary);
+                            let sites: Vec<u32> = (0..(l * l) as u32)
+                                .filter(|_| rng.random_bool(density))
+                                .collect();
+                            let params = Params {
+                                l,
+                                n0: sites.len(),
+                                eps,
+                                neighbourhood,
+                                boundary,
+                                n_c: CriticalSize::Infinite,
+                                ..Params::default()
+                            };
+                            f(&State::from_sites(params, lattice, &sites));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_vector_ring_is_the_ring_read_one_neighbour_at_a_time() {
+        let mut compared = 0;
+        for_each_state(|state| {
+            let physics = Model::new(&state.params);
+            let w = RollWeights::build::<Model, AllRolling>(state, &physics);
+            let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
+            for a in 0..state.lattice.sites() as u32 {
+                let (x, y) = state.lattice.xy(a);
+                let Some((acc, mask)) = w.ring_lanes(state, a, x, y) else {
+                    continue;
+                };
+                compared += 1;
+                let ring = state.lattice.moore_row(a);
+                for (d, &s) in ring.iter().enumerate() {
+                    let empty = s != NO_SITE && cells[s as usize] == NONE;
+                    assert_eq!(mask & (1 << d) != 0, empty, "site {a} direction {d}");
+                    let want = if empty {
+                        w.table.get(
+                            i32::from(keys[a as usize]),
+                            i32::from(keys[s as usize]),
+                            w.own[d],
+                        )
+                    } else {
+                        0.0
+                    };
+                    assert_eq!(acc[d].to_bits(), want.to_bits(), "site {a} direction {d}");
+                }
+                let (empty, sum) = w.acceptances(state, a, ring, |_, _| {});
+                assert_eq!(mask.count_ones() as usize, empty);
+                assert_eq!(lanes::sum(&acc).to_bits(), sum.to_bits(), "site {a}");
+                let ring_sum = w.lanes.unwrap().ring_sum(state, &w.table.values, a, x, y);
+                assert_eq!(
+                    ring_sum.map(|(k, s)| (k, s.to_bits())),
+                    Some((empty, sum.to_bits()))
+                );
+            }
+        });
+        // Without AVX2 there is nothing to compare; with it, every interior
+        // site but the last of every lattice with one.
+        if Lanes::detect(&Lattice::new(3, Boundary::Periodic), [0; 8], 0).is_some() {
+            assert!(compared > 1000, "{compared} rings compared");
+        }
+    }
+
+    #[test]
+    fn weights_and_picks_are_the_same_bits_with_and_without_the_vector_path() {
+        for_each_state(|state| {
+            let physics = Model::new(&state.params);
+            let with = RollWeights::build::<Model, AllRolling>(state, &physics);
+            let without = with.clone().without_lanes();
+            for c in 0..state.clusters.cells() as u32 {
+                let (a, b) = (
+                    with.weight::<Model, AllRolling>(state, &physics, c),
+                    without.weight::<Model, AllRolling>(state, &physics, c),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "cell {c}: {a} against {b}");
+            }
+            let total = with.total();
+            for i in 0..64 {
+                let u = total * f64::from(i) / 64.0;
+                let seed = 1000 + i as u64;
+                let (mut r1, mut r2) = (SimRng::seed_from_u64(seed), SimRng::seed_from_u64(seed));
+                assert_eq!(
+                    with.pick(state, u, &mut r1),
+                    without.pick(state, u, &mut r2)
+                );
+            }
+        });
     }
 }

@@ -1,0 +1,334 @@
+//! The eight acceptances of a cell's rolling moves at once (docs/model.md
+//! M8.1), on x86-64 processors with AVX2: the occupancy and the field keys
+//! of the cell's Moore ring are gathered in one instruction each, and the
+//! acceptances of the moves to the empty neighbours in two more. Whether the
+//! processor has AVX2 is detected when the weights are built; without it, on
+//! other processors, and for sites on an edge (whose neighbours are not the
+//! site plus fixed steps), [`super::weights`] reads the ring one neighbour
+//! at a time.
+//!
+//! **Same bits on either path.** A lane of an occupied neighbour holds +0.0,
+//! and a weight sums all eight lanes in direction order. Acceptances are
+//! non-negative, so every partial sum is too, and adding +0.0 to a
+//! non-negative number returns it unchanged: the sum is the one-at-a-time
+//! path's sum over the empty neighbours in direction order, bit for bit. So
+//! the weights, the picks and every trajectory are the same on every
+//! processor (a test compares the two paths at every site of random states,
+//! and whole runs with the vector path switched off).
+//!
+//! Cost: the ring of a cell costs a few instructions instead of eight
+//! branches and loads; the gain is about a tenth of a compaction run (see
+//! the README's benchmarks).
+
+use crate::model::lattice::{DIRS, Lattice};
+use crate::model::state::State;
+
+/// What the vector path needs to know of the lattice and the acceptance
+/// table: the site steps of the eight Moore directions away from every edge,
+/// the side, and how a move's table index is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Lanes {
+    /// Step of direction d from a site off every edge: `DIRS[d]` as a
+    /// difference of site indices.
+    steps: [i32; 8],
+    /// The move in direction d of the cell at site a, to site s, reads the
+    /// table at `zero + key(a) + own[d] - key(s)`.
+    own: [i32; 8],
+    zero: i32,
+    side: i32,
+}
+
+impl Lanes {
+    /// The vector path for `lattice` and a table indexed by `zero` and
+    /// `own` (see [`Lanes::own`]), when this processor has AVX2.
+    pub(super) fn detect(lattice: &Lattice, own: [i32; 8], zero: i32) -> Option<Lanes> {
+        Self::available().then(|| Self::new(lattice, own, zero))
+    }
+
+    /// The vector path, without asking the processor (tests).
+    fn new(lattice: &Lattice, own: [i32; 8], zero: i32) -> Lanes {
+        let side = lattice.side() as i32;
+        Lanes {
+            steps: DIRS.map(|(dx, dy)| dy * side + dx),
+            own,
+            zero,
+            side,
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn available() -> bool {
+        std::is_x86_feature_detected!("avx2")
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    fn available() -> bool {
+        false
+    }
+
+    /// The Moore neighbour of site `a` in direction `d`, for a site that
+    /// [`Lanes::ring`] accepted.
+    #[inline]
+    pub(super) fn neighbour(&self, a: u32, d: usize) -> u32 {
+        (a as i32 + self.steps[d]) as u32
+    }
+
+    /// For the cell at site `a` = (`x`, `y`) of `state`: the acceptance of
+    /// its move to each Moore neighbour in [`DIRS`] order, read from
+    /// `table` (+0.0 for an occupied neighbour), and the mask of the empty
+    /// neighbours (bit d for direction d). `None` for a site on an edge, for
+    /// the last interior site (the key of its last neighbour can not be read
+    /// four bytes wide), or when a table index would fall out of the table
+    /// (then the caller's indexing reports the broken invariant).
+    #[inline]
+    pub(super) fn ring(
+        &self,
+        state: &State,
+        table: &[f64],
+        a: u32,
+        x: i32,
+        y: i32,
+    ) -> Option<([f64; 8], u32)> {
+        if !self.fits(state, a, x, y) {
+            return None;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut acceptances = [0.0; 8];
+            // SAFETY: see `fits`.
+            let mask = unsafe { gather_into(self, state, table, a, &mut acceptances) }?;
+            Some((acceptances, mask))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = table;
+            None
+        }
+    }
+
+    /// [`Lanes::ring`] as the number of empty neighbours and the sum of
+    /// the acceptances of the moves to them, in direction order: the sum of
+    /// all eight lanes in direction order, which is that sum bit for bit
+    /// (see the module docs).
+    #[inline]
+    pub(super) fn ring_sum(
+        &self,
+        state: &State,
+        table: &[f64],
+        a: u32,
+        x: i32,
+        y: i32,
+    ) -> Option<(usize, f64)> {
+        if !self.fits(state, a, x, y) {
+            return None;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: see `fits`.
+            unsafe { gather_sum(self, state, table, a) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = table;
+            None
+        }
+    }
+
+    /// Whether the vector path may read the ring of site `a` = (`x`, `y`):
+    /// off every edge the ring spans `a - l - 1 ..= a + l + 1`, inside the
+    /// site arrays when they hold the whole lattice, and the key of its last
+    /// site read four bytes wide ends inside the keys when one more entry
+    /// follows. This (and AVX2, which a `Lanes` exists only with) is what
+    /// the gathers' safety rests on; table indices are checked where made.
+    #[inline]
+    fn fits(&self, state: &State, a: u32, x: i32, y: i32) -> bool {
+        let l = self.side as usize;
+        let interior = x > 0 && y > 0 && x < self.side - 1 && y < self.side - 1;
+        let last = a as usize + l + 1;
+        interior
+            && a as usize > l
+            && last + 1 < state.energy.keys().len()
+            && last < state.clusters.site_cells().len()
+    }
+}
+
+/// The acceptances of the ring of site `a` as two vectors of four (lanes of
+/// occupied neighbours +0.0) and the mask of the empty neighbours, once
+/// [`Lanes::fits`] holds; `None` when a table index would leave the table.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn gather(
+    lanes: &Lanes,
+    state: &State,
+    table: &[f64],
+    a: u32,
+) -> Option<(std::arch::x86_64::__m256d, std::arch::x86_64::__m256d, u32)> {
+    use std::arch::x86_64::*;
+    let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
+    let base = lanes.zero + i32::from(keys[a as usize]);
+    // SAFETY (loads of eight i32 from arrays of eight).
+    let (steps, own) = unsafe {
+        (
+            _mm256_loadu_si256(lanes.steps.as_ptr().cast()),
+            _mm256_loadu_si256(lanes.own.as_ptr().cast()),
+        )
+    };
+    let sites = _mm256_add_epi32(_mm256_set1_epi32(a as i32), steps);
+    // SAFETY (both gathers): `fits` checked that every ring site's entry,
+    // and for `keys` the two bytes after it, lie inside the slice.
+    let occupant = unsafe { _mm256_i32gather_epi32::<4>(cells.as_ptr().cast(), sites) };
+    let empty = _mm256_cmpeq_epi32(occupant, _mm256_set1_epi32(-1));
+    let key = _mm256_and_si256(
+        unsafe { _mm256_i32gather_epi32::<2>(keys.as_ptr().cast(), sites) },
+        _mm256_set1_epi32(0xFFFF),
+    );
+    let index = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(base), own), key);
+    // An empty lane whose index would leave the table: give up (the caller
+    // then indexes with bounds checks).
+    let outside = _mm256_or_si256(
+        _mm256_cmpgt_epi32(_mm256_setzero_si256(), index),
+        _mm256_cmpgt_epi32(index, _mm256_set1_epi32(table.len() as i32 - 1)),
+    );
+    if _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(outside, empty))) != 0 {
+        return None;
+    }
+    let widen = |half: __m128i| _mm256_castsi256_pd(_mm256_cvtepi32_epi64(half));
+    let (low_empty, high_empty) = (
+        widen(_mm256_castsi256_si128(empty)),
+        widen(_mm256_extracti128_si256::<1>(empty)),
+    );
+    // SAFETY: only the lanes of empty neighbours are read, at indices
+    // checked above to lie inside the table.
+    let (low, high) = unsafe {
+        (
+            _mm256_mask_i32gather_pd::<8>(
+                _mm256_setzero_pd(),
+                table.as_ptr(),
+                _mm256_castsi256_si128(index),
+                low_empty,
+            ),
+            _mm256_mask_i32gather_pd::<8>(
+                _mm256_setzero_pd(),
+                table.as_ptr(),
+                _mm256_extracti128_si256::<1>(index),
+                high_empty,
+            ),
+        )
+    };
+    let mask = _mm256_movemask_ps(_mm256_castsi256_ps(empty)) as u32;
+    Some((low, high, mask))
+}
+
+/// [`Lanes::ring`] once [`Lanes::fits`] holds: the acceptances into `out`,
+/// the mask returned.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn gather_into(
+    lanes: &Lanes,
+    state: &State,
+    table: &[f64],
+    a: u32,
+    out: &mut [f64; 8],
+) -> Option<u32> {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's `fits`; two stores of four doubles into eight.
+    unsafe {
+        let (low, high, mask) = gather(lanes, state, table, a)?;
+        _mm256_storeu_pd(out.as_mut_ptr(), low);
+        _mm256_storeu_pd(out.as_mut_ptr().add(4), high);
+        Some(mask)
+    }
+}
+
+/// [`Lanes::ring_sum`] once [`Lanes::fits`] holds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gather_sum(lanes: &Lanes, state: &State, table: &[f64], a: u32) -> Option<(usize, f64)> {
+    let mut acceptances = [0.0; 8];
+    // SAFETY: the caller's `fits`.
+    let mask = unsafe { gather_into(lanes, state, table, a, &mut acceptances) }?;
+    Some((mask.count_ones() as usize, sum(&acceptances)))
+}
+
+/// The sum of a ring's eight acceptances in direction order (see the module
+/// docs for why it is the sum over the empty neighbours, bit for bit).
+#[inline]
+pub(super) fn sum(acceptances: &[f64; 8]) -> f64 {
+    acceptances.iter().fold(0.0, |sum, a| sum + a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::params::{Boundary, Params};
+
+    /// One cell in the corner of a walled 9 x 9 lattice: the field is zero
+    /// around the centre.
+    fn corner_cell() -> State {
+        let lattice = Lattice::new(9, Boundary::Walls);
+        let params = Params {
+            l: 9,
+            n0: 1,
+            boundary: Boundary::Walls,
+            ..Params::default()
+        };
+        State::from_sites(params, lattice, &[0])
+    }
+
+    #[test]
+    fn steps_are_the_moore_neighbours_off_the_edges() {
+        for boundary in [Boundary::Periodic, Boundary::Walls] {
+            let lattice = Lattice::new(7, boundary);
+            let lanes = Lanes::new(&lattice, [0; 8], 0);
+            for s in 0..49u32 {
+                let (x, y) = lattice.xy(s);
+                if x > 0 && y > 0 && x < 6 && y < 6 {
+                    let row = lattice.moore_row(s);
+                    for (d, &n) in row.iter().enumerate() {
+                        assert_eq!(lanes.neighbour(s, d), n, "site {s} direction {d}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn edges_and_the_last_interior_site_are_refused() {
+        let state = corner_cell();
+        // Any difference of two keys is an index of this table.
+        let table = vec![1.0; 1 << 17];
+        let lanes = Lanes::new(&state.lattice, [0; 8], 1 << 16);
+        for s in 0..81u32 {
+            let (x, y) = state.lattice.xy(s);
+            let refused = lanes.ring(&state, &table, s, x, y).is_none();
+            let edge = x == 0 || y == 0 || x == 8 || y == 8;
+            // Site (7, 7) is interior, but its last neighbour is the last
+            // site: its key can not be read four bytes wide.
+            if edge || s == 70 {
+                assert!(refused, "site {s}");
+            } else if Lanes::available() {
+                assert!(!refused, "site {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_table_index_outside_the_table_is_refused() {
+        if !Lanes::available() {
+            return;
+        }
+        let state = corner_cell();
+        let table = [1.0; 4];
+        let reads = |zero: i32, own: [i32; 8]| {
+            let lanes = Lanes::new(&state.lattice, own, zero);
+            lanes.ring(&state, &table, 40, 4, 4).is_some()
+        };
+        assert!(reads(3, [0; 8]));
+        assert!(!reads(4, [0; 8]));
+        let mut own = [0; 8];
+        own[5] = -4;
+        assert!(!reads(3, own));
+    }
+}
