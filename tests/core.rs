@@ -15,7 +15,7 @@
 
 use cellagg::engine::Engine;
 use cellagg::engine::Simulation;
-use cellagg::engine::kmc::KmcAttempts;
+use cellagg::engine::kmc::{KmcAttempts, SETTLED_MOBILE};
 use cellagg::engine::{AnyEngine, EngineKind, SimRng};
 use cellagg::model::clusters::brute_components;
 use cellagg::model::energy::brute_total_energy;
@@ -157,11 +157,25 @@ fn check_action(
         ));
     }
     let n = action.size;
-    // A cluster that cannot translate rolls rejection-free in `kmc`.
-    let immobile = match prev.params.n_c {
-        CriticalSize::Finite(n_c) => n as u64 >= n_c,
-        CriticalSize::Infinite => false,
-    } || prev.params.mu == 0.0;
+    // A cluster that cannot translate rolls rejection-free in `kmc`, once
+    // at most SETTLED_MOBILE of the cells are in clusters that can (M6.1
+    // written out again; a fresh run settles at the first state that
+    // allows it, and the count never grows).
+    let can_translate = |m: usize| {
+        prev.params.mu > 0.0
+            && match prev.params.n_c {
+                CriticalSize::Finite(n_c) => (m as u64) < n_c,
+                CriticalSize::Infinite => true,
+            }
+    };
+    let mobile: usize = pc
+        .alive()
+        .iter()
+        .map(|&k| pc.size(k))
+        .filter(|&m| can_translate(m))
+        .sum();
+    let (num, den) = SETTLED_MOBILE;
+    let immobile = mobile * den <= pc.cells() * num && !can_translate(n);
     let moved: Vec<u32> = (0..pc.cells() as u32)
         .filter(|&cell| pc.site_of(cell) != c.site_of(cell))
         .collect();

@@ -15,9 +15,11 @@
 //! `kmc`, the cases `*kmc-attempts*` pin the attempt-based event engine with
 //! the 2122cf3 files, and the cases `default-kmc`, `kmc-*` pin the default
 //! engine, written by it when it landed (the same law, other random
-//! numbers; the validation suite checks the law). With n_c = inf no cluster
-//! is immobile, so `kmc-walls-shells-ncinf` equals its attempts twin byte for
-//! byte.
+//! numbers; the validation suite checks the law), and rewritten when the
+//! default started rolling every cluster by attempts until at most a quarter
+//! of the cells translate (`Settling`, same law again). With n_c = inf no
+//! cluster is immobile, so `kmc-walls-shells-ncinf` equals its attempts twin
+//! byte for byte.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -9,7 +9,7 @@
 use cellagg::engine::Simulation;
 use cellagg::engine::catalogue::SizeClasses;
 use cellagg::engine::clock::{Clock, Poisson};
-use cellagg::engine::kmc::{Kmc, KmcAttempts};
+use cellagg::engine::kmc::{EventEngine, Immobile, Kmc, KmcAttempts, Rolling};
 use cellagg::engine::select::Selection;
 use cellagg::engine::sweep::Sweep;
 use cellagg::engine::{Engine, EngineKind, SimRng, is_absorbing};
@@ -308,6 +308,9 @@ fn jump_chain_equals_the_random_order_sweep() {
 /// cells cannot translate and roll rejection-free (the L-shape can be
 /// vetoed, the block has cells with no empty neighbour and rejected moves).
 fn immobile_states() -> Vec<(&'static str, State)> {
+    // (Most of their cells are in clusters that translate, so the default
+    // engine would still roll every cluster by attempts: the tests of
+    // rejection-free rolling use `Free`.)
     fixed_states()
         .into_iter()
         .map(|(name, mut state)| {
@@ -316,6 +319,10 @@ fn immobile_states() -> Vec<(&'static str, State)> {
         })
         .collect()
 }
+
+/// The default engine's rejection-free rolling from the first event on
+/// (policy `Immobile`), whatever share of the cells still translates.
+type Free<P = Model> = EventEngine<P, SizeClasses, Poisson, Immobile>;
 
 /// The first action that changes the state, of a fresh engine built by
 /// `engine` from a copy of `state`, as a category: (cluster, outcome kind,
@@ -335,8 +342,9 @@ fn next_change<E: Engine>(state: &State, engine: impl Fn(&State) -> E, rng: &mut
     change.expect("the fixed states can change")
 }
 
-/// The law of the next state change of the default `kmc` (rejection-free
-/// rolling for clusters that cannot translate) equals that of
+/// The law of the next state change of the default `kmc` once settled
+/// (`Free`: rejection-free rolling for clusters that cannot translate)
+/// equals that of
 /// `kmc-attempts` conditioned on a change: chi-square homogeneity over the
 /// possible next states, at level ALPHA, in fixed states where both
 /// translations and rejection-free rolls (vetoable, with cells that have
@@ -365,16 +373,16 @@ fn next_state_change_of_rejection_free_rolling_equals_attempts() {
         }
         let m = Model::new(&state.params);
         let attempts = sample(state, seed, KmcAttempts::new(state, 0.0));
-        let free = sample(state, seed + 1, Kmc::new(state, 0.0));
+        let free = sample(state, seed + 1, Free::new(state, 0.0));
         let no_k = sample(
             state,
             seed + 2,
-            Kmc::<_, SizeClasses, _>::with_parts(state, 0.0, DropEmptySiteFactor(m), Poisson),
+            Free::with_parts(state, 0.0, DropEmptySiteFactor(m), Poisson),
         );
         let no_veto = sample(
             state,
             seed + 3,
-            Kmc::<_, SizeClasses, _>::with_parts(state, 0.0, IgnoreVeto(m), Poisson),
+            Free::with_parts(state, 0.0, IgnoreVeto(m), Poisson),
         );
         let (p, columns) = jump_chain_p([&attempts, &free]);
         // Level ALPHA = 0.001, chi-square homogeneity over the next states.
@@ -469,19 +477,28 @@ proptest! {
     /// immobile), eps with zero and negative entries.
     #[test]
     fn rejection_free_weights_are_exact_after_every_event((params, seed) in small_systems()) {
-        let mut rng = rng(seed);
-        let mut state = State::new(&params, &mut rng).expect("valid parameters");
-        let mut kmc = Kmc::new(&state, 0.0);
-        prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
-        for _ in 0..300 {
-            let Some(_) = kmc.step(&mut state, &mut rng) else {
-                prop_assert!(is_absorbing(&state, &Model::new(&state.params)));
-                break;
-            };
-            prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
-        }
-        prop_assert_eq!(state.check_invariants(), Ok(()));
+        every_event_checked::<Immobile>(&params, seed)?;
+        every_event_checked::<cellagg::engine::kmc::Settling>(&params, seed)?;
     }
+}
+
+/// [`EventEngine::check_invariants`] after each of 300 events of the engine
+/// with rolling policy `R` (the default `Settling`, which may settle on the
+/// way, and `Immobile`, settled from the start).
+fn every_event_checked<R: Rolling>(params: &Params, seed: u64) -> Result<(), TestCaseError> {
+    let mut rng = rng(seed);
+    let mut state = State::new(params, &mut rng).expect("valid parameters");
+    let mut kmc = EventEngine::<Model, SizeClasses, Poisson, R>::new(&state, 0.0);
+    prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
+    for _ in 0..300 {
+        let Some(_) = kmc.step(&mut state, &mut rng) else {
+            prop_assert!(is_absorbing(&state, &Model::new(&state.params)));
+            break;
+        };
+        prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
+    }
+    prop_assert_eq!(state.check_invariants(), Ok(()));
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------

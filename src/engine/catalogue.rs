@@ -279,6 +279,10 @@ impl Selection for SizeClasses {
         members.get(rng.random_range(0..members.len())).copied()
     }
 
+    fn key_of(&self, id: u32) -> Option<usize> {
+        SizeClasses::key_of(self, id)
+    }
+
     fn filed(&self) -> Vec<(u32, usize, f64)> {
         let mut v: Vec<(u32, usize, f64)> = self
             .classes

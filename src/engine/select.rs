@@ -39,6 +39,9 @@ pub trait Selection: Clone + std::fmt::Debug + Send + Sync {
     /// several groups draws one `u` over all of them.
     fn pick_at(&self, u: f64, rng: &mut SimRng) -> Option<u32>;
 
+    /// The key item `id` is filed under, `None` when it is not filed.
+    fn key_of(&self, id: u32) -> Option<usize>;
+
     /// Every filed item as `(id, key, weight)`, by increasing id (checks).
     fn filed(&self) -> Vec<(u32, usize, f64)>;
 

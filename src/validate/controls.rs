@@ -142,6 +142,10 @@ impl Selection for SizeBiasedPick {
         members.get(rng.random_range(0..members.len())).copied()
     }
 
+    fn key_of(&self, id: u32) -> Option<usize> {
+        self.0.key_of(id)
+    }
+
     fn filed(&self) -> Vec<(u32, usize, f64)> {
         self.0.filed()
     }

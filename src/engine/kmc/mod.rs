@@ -47,7 +47,7 @@ use crate::model::state::{InvariantError, State};
 use rand::RngExt;
 use std::ops::ControlFlow;
 use weights::RollWeights;
-pub use weights::{AllRolling, Attempts, Immobile, Rolling};
+pub use weights::{AllRolling, Attempts, Immobile, Rolling, SETTLED_MOBILE, Settling};
 
 /// The event-driven engine (see the module docs).
 #[derive(Clone, Debug)]
@@ -65,6 +65,9 @@ pub struct EventEngine<P, S, C, R> {
     /// Whether each cluster id rolls rejection-free, and how many do.
     weighted: Vec<bool>,
     weighted_count: usize,
+    /// Cells in clusters that can translate (p_move(n) > 0), which decide
+    /// when the rolling policy settles ([`Rolling::settled`]).
+    mobile_cells: usize,
     time: f64,
     /// Absolute time of the next event, once drawn (infinite when R = 0).
     next_event: Option<f64>,
@@ -73,8 +76,8 @@ pub struct EventEngine<P, S, C, R> {
 }
 
 /// The default engine: rejection-free rolling for clusters that cannot
-/// translate.
-pub type Kmc<P = Model, S = SizeClasses, C = Poisson> = EventEngine<P, S, C, Immobile>;
+/// translate, once most cells are in such clusters ([`Settling`]).
+pub type Kmc<P = Model, S = SizeClasses, C = Poisson> = EventEngine<P, S, C, Settling>;
 
 /// The event-driven engine with attempt-based rolling for every cluster.
 pub type KmcAttempts<P = Model, S = SizeClasses, C = Poisson> = EventEngine<P, S, C, Attempts>;
@@ -120,9 +123,11 @@ impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
         let physics = Model::new(&state.params);
         let c = &state.clusters;
         let (ids, keys) = (c.id_bound(), c.cells());
+        let settled = saved_settled::<R>(state, &physics, &parts.attempts)
+            .unwrap_or_else(|| R::settled(mobile_cells(state, &physics), c.cells()));
         let attempts = SizeClasses::from_parts(parts.attempts, ids, keys, |n| physics.rate(n))?;
         let movers = SizeClasses::from_parts(parts.movers, ids, keys, |n| physics.p_move(n))?;
-        let mut kmc = Self::with_parts(state, time, physics, Poisson);
+        let mut kmc = Self::with_mode(state, time, physics, Poisson, settled);
         kmc.attempts = attempts;
         kmc.movers = movers;
         kmc.next_event = next_event;
@@ -144,14 +149,21 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
     /// An engine with the given physics, selection type and clock (the
     /// validation suite's controls), for `state` at `time`.
     pub fn with_parts(state: &State, time: f64, physics: P, clock: C) -> Self {
+        let settled = R::settled(mobile_cells(state, &physics), state.clusters.cells());
+        Self::with_mode(state, time, physics, clock, settled)
+    }
+
+    /// [`Self::with_parts`] with the policy `settled` or not.
+    fn with_mode(state: &State, time: f64, physics: P, clock: C, settled: bool) -> Self {
         let c = &state.clusters;
         let (ids, keys) = (c.id_bound(), c.cells());
         let mut kmc = EventEngine {
             attempts: S::with_capacity(ids, keys),
             movers: S::with_capacity(ids, keys),
-            rolls: RollWeights::build::<P, R>(state, &physics),
+            rolls: RollWeights::build::<P, R>(state, &physics, settled),
             weighted: vec![false; ids],
             weighted_count: 0,
+            mobile_cells: mobile_cells(state, &physics),
             physics,
             clock,
             policy: R::default(),
@@ -168,7 +180,7 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
     /// Files living cluster `id` in the group its mode and size call for.
     fn file(&mut self, state: &State, id: u32) {
         let n = state.clusters.size(id);
-        let weighted = R::weighted(&self.physics, n);
+        let weighted = self.rolls.weighted::<P, R>(&self.physics, n);
         if weighted {
             self.attempts.update(id, 0, 0.0);
             self.movers.update(id, n, self.physics.p_move(n));
@@ -212,13 +224,19 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         self.policy
     }
 
+    /// Whether the rolling policy has settled ([`Rolling::settled`]):
+    /// before, every cluster rolls by attempts.
+    pub fn settled(&self) -> bool {
+        self.rolls.settled()
+    }
+
     /// Whether the two selections file exactly the living clusters, each in
     /// the group of its mode, under its size, with the weight of that size,
     /// bit for bit; and whether the modes are flagged.
     fn check_filing(&self, state: &State) -> Result<(), InvariantError> {
         let c = &state.clusters;
         let physics = &self.physics;
-        let weighted = |id: u32| R::weighted(physics, c.size(id));
+        let weighted = |id: u32| self.rolls.weighted::<P, R>(physics, c.size(id));
         check_group(
             state,
             "attempt",
@@ -235,6 +253,19 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
                     "cluster {id} has the wrong rolling mode"
                 )));
             }
+        }
+        let mobile = mobile_cells(state, physics);
+        if mobile != self.mobile_cells {
+            return Err(InvariantError(format!(
+                "{} cells counted in clusters that can translate, {mobile} found",
+                self.mobile_cells
+            )));
+        }
+        if !self.rolls.settled() && R::settled(mobile, c.cells()) {
+            return Err(InvariantError(format!(
+                "the rolling policy is not settled with {mobile} of {} cells in clusters that can translate",
+                c.cells()
+            )));
         }
         let count = self.weighted.iter().filter(|&&w| w).count();
         if count != self.weighted_count {
@@ -291,6 +322,10 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
     fn after(&mut self, state: &State, action: &Action) {
         let merged = !action.merge.absorbed.is_empty();
         let was_weighted = self.weighted[action.cluster as usize];
+        if merged && self.count_merge(state, action) {
+            self.settle(state, action);
+            return;
+        }
         if merged {
             for &gone in &action.merge.absorbed {
                 self.retire(gone);
@@ -339,6 +374,76 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         }
         self.rolls.flush::<P, R>(state, &self.physics);
     }
+}
+
+impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
+    /// Brings the count of cells in clusters that can translate up to date
+    /// after a merge (the parts are still filed under their sizes before
+    /// it: a cluster that can translate has a positive rate, so it is filed
+    /// in one of the groups); whether the policy settles now.
+    fn count_merge(&mut self, state: &State, action: &Action) -> bool {
+        let merge = &action.merge;
+        for &part in merge.absorbed.iter().chain([&merge.survivor]) {
+            let filed = self
+                .attempts
+                .key_of(part)
+                .or_else(|| self.movers.key_of(part));
+            if let Some(n) = filed.filter(|&n| self.physics.p_move(n) > 0.0) {
+                self.mobile_cells -= n;
+            }
+        }
+        let n = state.clusters.size(merge.survivor);
+        if self.physics.p_move(n) > 0.0 {
+            self.mobile_cells += n;
+        }
+        !self.rolls.settled() && R::settled(self.mobile_cells, state.clusters.cells())
+    }
+
+    /// Settles the rolling policy after `action`'s merge: the weights of
+    /// every cell from scratch, and every living cluster filed anew, in the
+    /// order of the living list (a function of the state, so a checkpoint
+    /// taken later restores the same order from its saved parts).
+    fn settle(&mut self, state: &State, action: &Action) {
+        for &gone in &action.merge.absorbed {
+            self.retire(gone);
+        }
+        self.rolls = RollWeights::build::<P, R>(state, &self.physics, true);
+        for &id in state.clusters.alive() {
+            self.file(state, id);
+        }
+    }
+}
+
+/// Cells of `state` in clusters that can translate (p_move(n) > 0).
+fn mobile_cells<P: Physics>(state: &State, physics: &P) -> usize {
+    let c = &state.clusters;
+    c.alive()
+        .iter()
+        .map(|&id| c.size(id))
+        .filter(|&n| physics.p_move(n) > 0.0)
+        .sum()
+}
+
+/// Whether saved selection parts show the policy settled: `Some` when a
+/// living cluster would roll rejection-free once settled (it is then filed
+/// among the attempt clusters only while unsettled), `None` when no cluster
+/// tells. Checkpoints of engines that settled from the start (before
+/// [`Settling`]) restore as settled, as they were written.
+fn saved_settled<R: Rolling>(
+    state: &State,
+    physics: &impl Physics,
+    attempts: &[(usize, Vec<u32>)],
+) -> Option<bool> {
+    let c = &state.clusters;
+    let id = *c
+        .alive()
+        .iter()
+        .find(|&&id| R::weighted(physics, c.size(id)))?;
+    let n = c.size(id);
+    let filed = attempts
+        .iter()
+        .any(|(key, ids)| *key == n && ids.contains(&id));
+    Some(!filed)
 }
 
 /// Whether `sel` files exactly the living clusters that `member` selects and
@@ -448,7 +553,9 @@ mod tests {
     use rand::SeedableRng;
 
     /// A run with the vector path of the weights ([`lanes`]) and one without
-    /// take the same actions, event by event, to the same state.
+    /// take the same actions, event by event, to the same state (under
+    /// [`Immobile`], settled from the start: settling builds the weights
+    /// anew, with the vector path).
     #[test]
     fn runs_with_and_without_the_vector_path_are_the_same() {
         // n_c = 3: most cells soon sit in clusters that roll rejection-free.
@@ -461,7 +568,7 @@ mod tests {
         let start = State::new(&params, &mut SimRng::seed_from_u64(5)).expect("a valid state");
         let run = |lanes: bool| {
             let mut state = start.clone();
-            let mut kmc = Kmc::new(&state, 0.0);
+            let mut kmc = EventEngine::<Model, SizeClasses, Poisson, Immobile>::new(&state, 0.0);
             if !lanes {
                 kmc.rolls = kmc.rolls.clone().without_lanes();
             }
@@ -488,5 +595,82 @@ mod tests {
         assert_eq!(with.0.len(), without.0.len());
         assert!(with.0 == without.0, "the two runs' actions differ");
         assert_eq!(with.1, without.1);
+    }
+
+    /// Saved parts in which a cluster that cannot translate rolls
+    /// rejection-free while most cells still translate (a checkpoint of the
+    /// engine before [`Settling`], which settled from the start) restore as
+    /// settled; the same state from scratch is not settled.
+    #[test]
+    fn parts_saved_settled_restore_settled() {
+        let params = Params {
+            l: 20,
+            n0: 12,
+            n_c: crate::model::params::CriticalSize::Finite(3),
+            ..Params::default()
+        };
+        // A triple that cannot translate and nine single cells.
+        let lattice = crate::model::lattice::Lattice::new(20, params.boundary);
+        let mut sites = vec![lattice.site(2, 2), lattice.site(3, 2), lattice.site(2, 3)];
+        sites.extend((0..9).map(|i| lattice.site(8 + 2 * (i % 3), 8 + 3 * (i / 3))));
+        let state = State::from_sites(params, lattice, &sites);
+        assert!(!Kmc::new(&state, 0.0).settled());
+        let old = EventEngine::<Model, SizeClasses, Poisson, Immobile>::new(&state, 0.0);
+        assert!(old.weighted_count == 1);
+        let restored = Kmc::restore(&state, 0.0, None, old.to_parts()).expect("restores");
+        assert!(restored.settled());
+        restored.check_invariants(&state).expect("invariants hold");
+        let fresh = Kmc::restore(&state, 0.0, None, Kmc::new(&state, 0.0).to_parts());
+        assert!(!fresh.expect("restores").settled());
+    }
+
+    /// An engine restored from its saved parts, before the rolling policy
+    /// settles and after, continues event by event as the original does; the
+    /// run starts unsettled and settles on the way.
+    #[test]
+    fn restored_engines_continue_exactly_before_and_after_settling() {
+        let params = Params {
+            l: 30,
+            n0: 180,
+            beta: 0.1,
+            ..Params::default()
+        };
+        let mut state = State::new(&params, &mut SimRng::seed_from_u64(8)).expect("a valid state");
+        let mut kmc = Kmc::new(&state, 0.0);
+        assert!(!kmc.settled(), "the deposition is already settled");
+        let mut rng = SimRng::seed_from_u64(9);
+        let continuation = |mut state: State, mut kmc: Kmc, mut rng: SimRng| {
+            (0..300)
+                .map_while(|_| kmc.step(&mut state, &mut rng).map(|a| format!("{a:?}")))
+                .collect::<Vec<_>>()
+        };
+        let (mut before, mut after) = (0, 0);
+        for step in 0..40_000 {
+            if step % 400 == 0 {
+                let restored = Kmc::restore(&state, 0.0, None, kmc.to_parts()).expect("restores");
+                assert_eq!(restored.settled(), kmc.settled(), "step {step}");
+                let (a, b) = (
+                    continuation(state.clone(), kmc.clone(), rng.clone()),
+                    continuation(state.clone(), restored, rng.clone()),
+                );
+                assert!(
+                    a == b,
+                    "step {step}: the restored engine's continuation differs"
+                );
+                if kmc.settled() {
+                    after += 1;
+                } else {
+                    before += 1;
+                }
+            }
+            if kmc.step(&mut state, &mut rng).is_none() {
+                break;
+            }
+        }
+        kmc.check_invariants(&state).expect("invariants hold");
+        assert!(
+            before > 0 && after > 0,
+            "{before} restores before settling, {after} after"
+        );
     }
 }

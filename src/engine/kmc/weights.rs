@@ -65,8 +65,20 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// Which clusters roll rejection-free (their cells carry weights) and which
 /// keep attempt-based rolling (M8 allows both; only the speed differs).
 pub trait Rolling: Clone + Copy + std::fmt::Debug + Default + Send + Sync {
-    /// Whether a cluster of `n` cells rolls rejection-free.
+    /// Whether a cluster of `n` cells rolls rejection-free, once the policy
+    /// is [settled](Rolling::settled).
     fn weighted<P: Physics>(physics: &P, n: usize) -> bool;
+
+    /// Whether [`Rolling::weighted`] applies yet, when `mobile` of the
+    /// `cells` cells are in clusters that can translate; before, every
+    /// cluster rolls by attempts. `mobile` never grows (clusters only grow,
+    /// by merges, and never split), so a condition that holds for every
+    /// smaller `mobile` once it holds keeps holding: the engine settles
+    /// once, at a merge, and whether it has is a function of the state.
+    fn settled(mobile: usize, cells: usize) -> bool {
+        let _ = (mobile, cells);
+        true
+    }
 }
 
 /// Every cluster rolls by attempts, as the event-driven engine did before
@@ -84,7 +96,7 @@ impl Rolling for Attempts {
 /// Clusters that cannot translate (n >= n_c) and can roll roll
 /// rejection-free; translating clusters keep attempt-based rolling, so a
 /// translation, which moves every cell of a cluster, costs no weights of its
-/// own (the default, chosen by measurement: see the README's benchmarks).
+/// own (chosen by measurement: see the README's benchmarks).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Immobile;
 
@@ -92,6 +104,31 @@ impl Rolling for Immobile {
     #[inline]
     fn weighted<P: Physics>(physics: &P, n: usize) -> bool {
         physics.p_move(n) == 0.0 && physics.p_roll(n) > 0.0
+    }
+}
+
+/// The fraction of the cells in clusters that can translate at or below
+/// which [`Settling`] settles, as numerator and denominator.
+pub const SETTLED_MOBILE: (usize, usize) = (1, 4);
+
+/// [`Immobile`] once at most [`SETTLED_MOBILE`] of the cells are in
+/// clusters that can translate; before, every cluster rolls by attempts
+/// (the default). While most cells still translate, the few immobile
+/// clusters' weights would be recomputed at every translation near them
+/// and at every merge into them, for few rolls; attempts are cheaper then
+/// (chosen by measurement: see the README's benchmarks).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Settling;
+
+impl Rolling for Settling {
+    #[inline]
+    fn weighted<P: Physics>(physics: &P, n: usize) -> bool {
+        Immobile::weighted(physics, n)
+    }
+
+    fn settled(mobile: usize, cells: usize) -> bool {
+        let (num, den) = SETTLED_MOBILE;
+        mobile * den <= cells * num
     }
 }
 
@@ -301,13 +338,6 @@ impl TileBits {
     }
 }
 
-/// p_roll(n)/n for a cluster of `n` cells that rolls rejection-free under
-/// `R`, `None` for one that rolls by attempts.
-#[inline]
-fn factor<P: Physics, R: Rolling>(physics: &P, n: usize) -> Option<f64> {
-    R::weighted(physics, n).then(|| physics.p_roll(n) / n as f64)
-}
-
 /// Up to this many changed weights are written leaf by leaf (each with its
 /// own path to the root); larger batches (merges) share their ancestors.
 const SMALL_BATCH: usize = 64;
@@ -334,11 +364,14 @@ pub struct RollWeights {
     /// The vector path for a cell's ring, when the processor has it
     /// ([`Lanes`]: same bits as the path one neighbour at a time).
     lanes: Option<Lanes>,
+    /// Whether the policy is settled ([`Rolling::settled`]): before, no
+    /// cluster rolls rejection-free and every weight is 0.
+    settled: bool,
 }
 
 impl RollWeights {
-    /// The weights of every cell of `state` under `R`.
-    pub fn build<P: Physics, R: Rolling>(state: &State, physics: &P) -> RollWeights {
+    /// The weights of every cell of `state` under `R`, `settled` or not.
+    pub fn build<P: Physics, R: Rolling>(state: &State, physics: &P, settled: bool) -> RollWeights {
         let energy = &state.energy;
         let table = AcceptanceTable::shared(energy);
         let zero = table.zero;
@@ -358,6 +391,7 @@ impl RollWeights {
             dirty: Vec::new(),
             batch: Vec::new(),
             lanes: Lanes::detect(&state.lattice, own, zero),
+            settled,
         };
         let tree = SumTree::from_fn(state.clusters.cells(), |c| {
             let weight = w.weight::<P, R>(state, physics, c as u32);
@@ -366,13 +400,33 @@ impl RollWeights {
         });
         w.tree = tree;
         for &id in state.clusters.alive() {
-            if R::weighted(physics, state.clusters.size(id)) {
+            if w.weighted::<P, R>(physics, state.clusters.size(id)) {
                 for &c in state.clusters.members(id) {
                     w.sites.set(state.clusters.site_of(c), true);
                 }
             }
         }
         w
+    }
+
+    /// Whether the policy is settled ([`Rolling::settled`]).
+    #[inline]
+    pub fn settled(&self) -> bool {
+        self.settled
+    }
+
+    /// Whether a cluster of `n` cells rolls rejection-free now.
+    #[inline]
+    pub fn weighted<P: Physics, R: Rolling>(&self, physics: &P, n: usize) -> bool {
+        self.settled && R::weighted(physics, n)
+    }
+
+    /// p_roll(n)/n for a cluster of `n` cells that rolls rejection-free
+    /// now, `None` for one that rolls by attempts.
+    #[inline]
+    fn factor<P: Physics, R: Rolling>(&self, physics: &P, n: usize) -> Option<f64> {
+        self.weighted::<P, R>(physics, n)
+            .then(|| physics.p_roll(n) / n as f64)
     }
 
     /// Sum of all weights.
@@ -385,7 +439,7 @@ impl RollWeights {
     fn weight<P: Physics, R: Rolling>(&self, state: &State, physics: &P, c: u32) -> f64 {
         let clusters = &state.clusters;
         let n = clusters.size(clusters.cluster_of(c));
-        match factor::<P, R>(physics, n) {
+        match self.factor::<P, R>(physics, n) {
             Some(f) => self.site_weight(state, physics, f, clusters.site_of(c)),
             None => 0.0,
         }
@@ -602,7 +656,7 @@ impl RollWeights {
             let f = match last {
                 Some((last_id, f)) if last_id == id => f,
                 _ => {
-                    let f = factor::<P, R>(physics, clusters.size(id));
+                    let f = this.factor::<P, R>(physics, clusters.size(id));
                     last = Some((id, f));
                     f
                 }
@@ -723,7 +777,7 @@ impl RollWeights {
             let f = match last {
                 Some((last_id, f)) if last_id == id => f,
                 _ => {
-                    let f = factor::<P, R>(physics, state.clusters.size(id));
+                    let f = self.factor::<P, R>(physics, state.clusters.size(id));
                     last = Some((id, f));
                     f
                 }
@@ -767,7 +821,7 @@ impl RollWeights {
         for s in 0..state.lattice.sites() as u32 {
             let want = c
                 .cell_at(s)
-                .is_some_and(|cell| R::weighted(physics, c.size(c.cluster_of(cell))));
+                .is_some_and(|cell| self.weighted::<P, R>(physics, c.size(c.cluster_of(cell))));
             if self.sites.get(s) != want {
                 return Err(InvariantError(format!(
                     "site {s} is {}marked as a rejection-free cell's site",
@@ -848,7 +902,7 @@ mod tests {
         let mut compared = 0;
         for_each_state(|state| {
             let physics = Model::new(&state.params);
-            let w = RollWeights::build::<Model, AllRolling>(state, &physics);
+            let w = RollWeights::build::<Model, AllRolling>(state, &physics, true);
             let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
             for a in 0..state.lattice.sites() as u32 {
                 let (x, y) = state.lattice.xy(a);
@@ -892,7 +946,7 @@ mod tests {
     fn weights_and_picks_are_the_same_bits_with_and_without_the_vector_path() {
         for_each_state(|state| {
             let physics = Model::new(&state.params);
-            let with = RollWeights::build::<Model, AllRolling>(state, &physics);
+            let with = RollWeights::build::<Model, AllRolling>(state, &physics, true);
             let without = with.clone().without_lanes();
             for c in 0..state.clusters.cells() as u32 {
                 let (a, b) = (
