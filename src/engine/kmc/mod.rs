@@ -407,7 +407,7 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         for &gone in &action.merge.absorbed {
             self.retire(gone);
         }
-        self.rolls = RollWeights::build::<P, R>(state, &self.physics, true);
+        self.rolls.settle::<P, R>(state, &self.physics);
         for &id in state.clusters.alive() {
             self.file(state, id);
         }

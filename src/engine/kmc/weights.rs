@@ -382,8 +382,9 @@ impl RollWeights {
             }
             i32::from(key_of(o))
         });
+        // Unsettled, every weight is 0.
         let mut w = RollWeights {
-            tree: SumTree::new(0),
+            tree: SumTree::new(state.clusters.cells()),
             table,
             own,
             radius: energy.reach() + 1,
@@ -391,22 +392,36 @@ impl RollWeights {
             dirty: Vec::new(),
             batch: Vec::new(),
             lanes: Lanes::detect(&state.lattice, own, zero),
-            settled,
+            settled: false,
         };
+        if settled {
+            w.settle::<P, R>(state, physics);
+        }
+        w
+    }
+
+    /// Settles the policy ([`Rolling::settled`]): every weight from scratch
+    /// and the sites of the rejection-free cells marked. The old tree (all
+    /// zeros) is freed before the new one is built, so settling a large
+    /// lattice does not hold two.
+    pub fn settle<P: Physics, R: Rolling>(&mut self, state: &State, physics: &P) {
+        debug_assert!(!self.settled, "the policy settles once");
+        self.settled = true;
+        self.tree = SumTree::new(0);
+        self.dirty.clear();
         let tree = SumTree::from_fn(state.clusters.cells(), |c| {
-            let weight = w.weight::<P, R>(state, physics, c as u32);
+            let weight = self.weight::<P, R>(state, physics, c as u32);
             debug_assert!(weight.is_finite() && weight >= 0.0);
             weight
         });
-        w.tree = tree;
+        self.tree = tree;
         for &id in state.clusters.alive() {
-            if w.weighted::<P, R>(physics, state.clusters.size(id)) {
+            if self.weighted::<P, R>(physics, state.clusters.size(id)) {
                 for &c in state.clusters.members(id) {
-                    w.sites.set(state.clusters.site_of(c), true);
+                    self.sites.set(state.clusters.site_of(c), true);
                 }
             }
         }
-        w
     }
 
     /// Whether the policy is settled ([`Rolling::settled`]).
