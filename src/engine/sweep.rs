@@ -14,6 +14,7 @@ use crate::model::rates::Decision;
 use crate::model::rules::{Model, Physics, perform};
 use crate::model::state::{InvariantError, State};
 use rand::RngExt;
+use rand::distr::uniform::{UniformSampler, UniformUsize};
 use std::ops::ControlFlow;
 
 /// Sweep engine state: the clock and reusable buffers.
@@ -52,7 +53,11 @@ impl<P: Physics> Sweep<P> {
     /// Shuffles `self.perm` uniformly (Fisher-Yates).
     fn shuffle(&mut self, rng: &mut SimRng) {
         for i in (1..self.perm.len()).rev() {
-            let j = rng.random_range(0..=i);
+            // `rng.random_range(0..=i)` by the sampler it calls, so the same
+            // numbers: called directly, the draw is inlined into this loop,
+            // which the generic call was not always (the sweep of the
+            // `cells` order spends a third of its time here late in a run).
+            let j = UniformUsize::sample_single_inclusive(0, i, rng).expect("0 <= i");
             self.perm.swap(i, j);
         }
     }
