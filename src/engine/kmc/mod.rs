@@ -123,8 +123,7 @@ impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
         let physics = Model::new(&state.params);
         let c = &state.clusters;
         let (ids, keys) = (c.id_bound(), c.cells());
-        let settled = saved_settled::<R>(state, &physics, &parts.attempts)
-            .unwrap_or_else(|| R::settled(mobile_cells(state, &physics), c.cells()));
+        let settled = saved_settled::<R>(state, &physics, &parts.attempts);
         let attempts = SizeClasses::from_parts(parts.attempts, ids, keys, |n| physics.rate(n))?;
         let movers = SizeClasses::from_parts(parts.movers, ids, keys, |n| physics.p_move(n))?;
         let mut kmc = Self::with_mode(state, time, physics, Poisson, settled);
@@ -149,21 +148,23 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
     /// An engine with the given physics, selection type and clock (the
     /// validation suite's controls), for `state` at `time`.
     pub fn with_parts(state: &State, time: f64, physics: P, clock: C) -> Self {
-        let settled = R::settled(mobile_cells(state, &physics), state.clusters.cells());
-        Self::with_mode(state, time, physics, clock, settled)
+        Self::with_mode(state, time, physics, clock, None)
     }
 
-    /// [`Self::with_parts`] with the policy `settled` or not.
-    fn with_mode(state: &State, time: f64, physics: P, clock: C, settled: bool) -> Self {
+    /// [`Self::with_parts`] with the policy settled as `saved` says, or, when
+    /// it says nothing, as the policy decides for `state`.
+    fn with_mode(state: &State, time: f64, physics: P, clock: C, saved: Option<bool>) -> Self {
         let c = &state.clusters;
         let (ids, keys) = (c.id_bound(), c.cells());
+        let mobile = mobile_cells(state, &physics);
+        let settled = saved.unwrap_or_else(|| R::settled(mobile, c.cells()));
         let mut kmc = EventEngine {
             attempts: S::with_capacity(ids, keys),
             movers: S::with_capacity(ids, keys),
             rolls: RollWeights::build::<P, R>(state, &physics, settled),
             weighted: vec![false; ids],
             weighted_count: 0,
-            mobile_cells: mobile_cells(state, &physics),
+            mobile_cells: mobile,
             physics,
             clock,
             policy: R::default(),
