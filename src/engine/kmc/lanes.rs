@@ -96,7 +96,7 @@ impl Lanes {
         {
             let mut acceptances = [0.0; 8];
             // SAFETY: see `fits`.
-            let mask = unsafe { gather_into(self, state, table, a, &mut acceptances) }?;
+            let mask = unsafe { gather(self, state, table, a, &mut acceptances) }?;
             Some((acceptances, mask))
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -119,19 +119,8 @@ impl Lanes {
         x: i32,
         y: i32,
     ) -> Option<(usize, f64)> {
-        if !self.fits(state, a, x, y) {
-            return None;
-        }
-        #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: see `fits`.
-            unsafe { gather_sum(self, state, table, a) }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = table;
-            None
-        }
+        let (acceptances, mask) = self.ring(state, table, a, x, y)?;
+        Some((mask.count_ones() as usize, sum(&acceptances)))
     }
 
     /// Whether the vector path may read the ring of site `a` = (`x`, `y`):
@@ -152,18 +141,19 @@ impl Lanes {
     }
 }
 
-/// The acceptances of the ring of site `a` as two vectors of four (lanes of
-/// occupied neighbours +0.0) and the mask of the empty neighbours, once
-/// [`Lanes::fits`] holds; `None` when a table index would leave the table.
+/// [`Lanes::ring`] once [`Lanes::fits`] holds: the acceptances of the ring
+/// of site `a` into `out` (lanes of occupied neighbours +0.0), the mask of
+/// the empty neighbours returned; `None` when a table index would leave the
+/// table.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[inline]
 unsafe fn gather(
     lanes: &Lanes,
     state: &State,
     table: &[f64],
     a: u32,
-) -> Option<(std::arch::x86_64::__m256d, std::arch::x86_64::__m256d, u32)> {
+    out: &mut [f64; 8],
+) -> Option<u32> {
     use std::arch::x86_64::*;
     let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
     let base = lanes.zero + i32::from(keys[a as usize]);
@@ -216,40 +206,12 @@ unsafe fn gather(
             ),
         )
     };
-    let mask = _mm256_movemask_ps(_mm256_castsi256_ps(empty)) as u32;
-    Some((low, high, mask))
-}
-
-/// [`Lanes::ring`] once [`Lanes::fits`] holds: the acceptances into `out`,
-/// the mask returned.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn gather_into(
-    lanes: &Lanes,
-    state: &State,
-    table: &[f64],
-    a: u32,
-    out: &mut [f64; 8],
-) -> Option<u32> {
-    use std::arch::x86_64::*;
-    // SAFETY: the caller's `fits`; two stores of four doubles into eight.
+    // SAFETY: two stores of four doubles into an array of eight.
     unsafe {
-        let (low, high, mask) = gather(lanes, state, table, a)?;
         _mm256_storeu_pd(out.as_mut_ptr(), low);
         _mm256_storeu_pd(out.as_mut_ptr().add(4), high);
-        Some(mask)
     }
-}
-
-/// [`Lanes::ring_sum`] once [`Lanes::fits`] holds.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn gather_sum(lanes: &Lanes, state: &State, table: &[f64], a: u32) -> Option<(usize, f64)> {
-    let mut acceptances = [0.0; 8];
-    // SAFETY: the caller's `fits`.
-    let mask = unsafe { gather_into(lanes, state, table, a, &mut acceptances) }?;
-    Some((mask.count_ones() as usize, sum(&acceptances)))
+    Some(_mm256_movemask_ps(_mm256_castsi256_ps(empty)) as u32)
 }
 
 /// The sum of a ring's eight acceptances in direction order (see the module
