@@ -107,19 +107,31 @@ impl SumTree {
     }
 
     /// Sets the weight of item `i` and recomputes the sums above it.
+    ///
+    /// Each parent is the sum just computed plus the sibling, kept in a
+    /// register rather than read back from the node just stored: the same
+    /// bits (floating-point addition is commutative, so node + sibling is
+    /// the parent's left + right), with one load and one addition per level
+    /// on the chain instead of a store forwarded to the next level's load.
+    #[inline]
     pub fn set(&mut self, i: usize, w: f64) {
         let (b, r) = (i / BLOCK, i % BLOCK);
         let block = &mut self.blocks[b].0;
         block[r] = w;
-        let with = read_each(block);
+        let mut sum = block_sum(&read_each(block));
         let mut n = self.leaves + b;
-        self.nodes[n] = block_sum(&with);
-        // Floating-point addition is commutative, so node + sibling is the
-        // parent's left + right, bit for bit.
+        let nodes = &mut self.nodes[..2 * self.leaves];
+        nodes[n] = sum;
         while n > 1 {
-            let sum = self.nodes[n] + self.nodes[n ^ 1];
-            n /= 2;
-            self.nodes[n] = sum;
+            // n < 2 leaves (it starts at leaves + b, b < leaves, and halves),
+            // so n ^ 1 and n / 2 are nodes too: no bounds checks.
+            debug_assert!(n < nodes.len());
+            // SAFETY: n ^ 1 < 2 leaves = nodes.len() and n / 2 < n, as above.
+            unsafe {
+                sum += *nodes.get_unchecked(n ^ 1);
+                n /= 2;
+                *nodes.get_unchecked_mut(n) = sum;
+            }
         }
     }
 
@@ -164,12 +176,13 @@ impl SumTree {
         while n < self.leaves {
             let left = self.nodes[2 * n];
             let right = self.nodes[2 * n + 1];
-            if u < left || right <= 0.0 {
-                n *= 2;
-            } else {
-                u -= left;
-                n = 2 * n + 1;
-            }
+            // Without a branch on the weights (a coin flip at every level,
+            // which the processor would mispredict half the time): u - 0.0
+            // is u, bit for bit, so subtracting `left` or 0.0 is the same as
+            // subtracting only when going right.
+            let right_side = !(u < left || right <= 0.0);
+            u -= if right_side { left } else { 0.0 };
+            n = 2 * n + usize::from(right_side);
         }
         let b = n - self.leaves;
         Some(b * BLOCK + choose(&self.blocks[b].0, u))

@@ -80,7 +80,9 @@ impl Lanes {
     /// the last interior site (the key of its last neighbour can not be read
     /// four bytes wide), or when a table index would fall out of the table
     /// (then the caller's indexing reports the broken invariant).
-    #[inline]
+    // Always inlined (with `ring_sum` and `fits`), so that in a caller
+    // compiled for AVX2 `gather` is inlined too.
+    #[inline(always)]
     pub(super) fn ring(
         &self,
         state: &State,
@@ -110,7 +112,7 @@ impl Lanes {
     /// the acceptances of the moves to them, in direction order: the sum of
     /// all eight lanes in direction order, which is that sum bit for bit
     /// (see the module docs).
-    #[inline]
+    #[inline(always)]
     pub(super) fn ring_sum(
         &self,
         state: &State,
@@ -129,7 +131,7 @@ impl Lanes {
     /// site read four bytes wide ends inside the keys when one more entry
     /// follows. This (and AVX2, which a `Lanes` exists only with) is what
     /// the gathers' safety rests on; table indices are checked where made.
-    #[inline]
+    #[inline(always)]
     fn fits(&self, state: &State, a: u32, x: i32, y: i32) -> bool {
         let l = self.side as usize;
         let interior = x > 0 && y > 0 && x < self.side - 1 && y < self.side - 1;
@@ -147,6 +149,7 @@ impl Lanes {
 /// table.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn gather(
     lanes: &Lanes,
     state: &State,
