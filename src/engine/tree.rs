@@ -332,6 +332,33 @@ mod tests {
             prop_assert_eq!(&t.nodes, &fresh.nodes);
         }
 
+        /// The descent without branches picks what the descent with them
+        /// did (subtracting the left sum only when going right), for every
+        /// u, zero weights and u at or past the total included.
+        #[test]
+        fn the_branch_free_descent_is_the_branching_one(
+            w in proptest::collection::vec(prop_oneof![Just(0.0), 0.0f64..10.0], 1..300),
+            v in 0.0f64..1.1,
+        ) {
+            let t = SumTree::from_weights(&w);
+            let mut u = v * t.total();
+            let expected = (t.total() > 0.0).then(|| {
+                let mut n = 1;
+                while n < t.leaves {
+                    let (left, right) = (t.nodes[2 * n], t.nodes[2 * n + 1]);
+                    if u < left || right <= 0.0 {
+                        n *= 2;
+                    } else {
+                        u -= left;
+                        n = 2 * n + 1;
+                    }
+                }
+                let b = n - t.leaves;
+                b * BLOCK + choose(&t.blocks[b].0, u)
+            });
+            prop_assert_eq!(t.find(v * t.total()), expected);
+        }
+
         /// A pick lands on an item of positive weight whose interval (by a
         /// plain running sum) holds u, up to rounding.
         #[test]
