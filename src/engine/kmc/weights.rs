@@ -473,6 +473,13 @@ impl RollWeights {
     }
 
     /// [`Self::site_weight`] of site `a` at coordinates (`x`, `y`).
+    ///
+    /// The vector path has no early exit, with the same bits: an interior
+    /// cell's ring has no empty lane, every lane holds +0.0, and
+    /// `roll_weight(0, +0.0)` is +0.0 (its 1/k is 0 at k = 0), so the weight
+    /// is factor * +0.0 = +0.0, what the exits below return. A cell of a
+    /// compact cluster is interior about as often as not, a branch the
+    /// processor would often mispredict in the window pass.
     #[inline(always)]
     fn site_weight_xy<P: Physics>(
         &self,
@@ -483,53 +490,24 @@ impl RollWeights {
         x: i32,
         y: i32,
     ) -> f64 {
-        // Eight occupied Moore neighbours (read from the energy field's
-        // counts in one load): no target, weight 0, without the ring scan.
-        // Most cells of a compact cluster are such interior cells.
-        if state.energy.moore_count(a) == 8 {
-            return 0.0;
-        }
-        let sum = self
+        let ring = self
             .lanes
             .as_ref()
             .and_then(|lanes| lanes.ring_sum(state, &self.table.values, a, x, y));
-        let (empty, sum) = match sum {
-            Some(sum) => sum,
-            None => {
-                let ring = state.lattice.moore_row_xy(a, x, y);
-                self.acceptances(state, a, ring, |_, _| {})
-            }
-        };
+        if let Some((empty, sum)) = ring {
+            return factor * physics.roll_weight(empty, sum);
+        }
+        // Eight occupied Moore neighbours (read from the energy field's
+        // counts in one load): no target, weight 0, without the ring scan.
+        if state.energy.moore_count(a) == 8 {
+            return 0.0;
+        }
+        let ring = state.lattice.moore_row_xy(a, x, y);
+        let (empty, sum) = self.acceptances(state, a, ring, |_, _| {});
         if empty == 0 {
             return 0.0;
         }
         factor * physics.roll_weight(empty, sum)
-    }
-
-    /// [`Self::site_weight_xy`] without its early exits on the vector path,
-    /// the same bits: an interior cell's ring has no empty lane, every lane
-    /// holds +0.0, and `roll_weight(0, +0.0)` is +0.0 (its 1/k is 0 at
-    /// k = 0), so the weight is factor * +0.0 = +0.0, as the early exit
-    /// returns. A cell of a compact cluster is interior or not about as
-    /// often as not, a branch the processor would often mispredict.
-    #[inline(always)]
-    fn site_weight_flat<P: Physics>(
-        &self,
-        state: &State,
-        physics: &P,
-        factor: f64,
-        a: u32,
-        x: i32,
-        y: i32,
-    ) -> f64 {
-        let sum = self
-            .lanes
-            .as_ref()
-            .and_then(|lanes| lanes.ring_sum(state, &self.table.values, a, x, y));
-        match sum {
-            Some((empty, sum)) => factor * physics.roll_weight(empty, sum),
-            None => self.site_weight_xy(state, physics, factor, a, x, y),
-        }
     }
 
     /// The number of empty neighbours of the cell at site `a` (whose Moore
@@ -721,7 +699,7 @@ impl RollWeights {
                 }
             };
             let w = match f {
-                Some(f) => self.site_weight_flat(state, physics, f, s, x, y),
+                Some(f) => self.site_weight_xy(state, physics, f, s, x, y),
                 None => 0.0,
             };
             // Written always, kept when it changed: no branch.
