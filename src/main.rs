@@ -11,6 +11,12 @@ mod cli;
 use clap::Parser;
 use std::process::ExitCode;
 
+/// Large blocks on huge pages (`cellagg::model::pages`): on a large lattice
+/// most reads of the per-cell arrays would otherwise also miss the
+/// address-translation cache.
+#[global_allocator]
+static ALLOC: cellagg::model::pages::HugePageAlloc = cellagg::model::pages::HugePageAlloc;
+
 /// The error and its causes, each said once.
 fn message(e: &anyhow::Error) -> String {
     let mut out = String::new();

@@ -43,7 +43,7 @@
 //! the run settings (`samples` and `checkpoint_every`, with the limits of
 //! [`crate::observe::schedule`]), the counters (each count within the one
 //! it is part of), cluster tables, Moore-connectivity and separation of
-//! clusters ([`crate::model::state::State::check_invariants`]), the catalogue
+//! clusters ([`crate::model::state::State::check_clusters`]), the catalogue
 //! against the clusters, the clock. A file with a valid checksum but
 //! inconsistent content is refused with the reason, never a panic or a hang.
 //!
@@ -379,7 +379,9 @@ impl Checkpoint {
             energy,
             counters: self.counters,
         };
-        state.check_invariants().map_err(|e| bad(e.to_string()))?;
+        // The field was just rebuilt from the cells: the clusters are what
+        // the file could have wrong.
+        state.check_clusters().map_err(|e| bad(e.to_string()))?;
         let pending = |bits: &Option<u64>| {
             let next_event = bits.map(f64::from_bits);
             match next_event {

@@ -10,7 +10,7 @@
 //! | M6, M8 probabilities and rates, the n_c rule | [`rates`] |
 //! | M6, M7 what an action does | [`rules`] |
 //! | the whole system and its invariants | [`state`] |
-//! | per-site arrays on huge pages | [`pages`] |
+//! | large arrays on huge pages (and the program's allocator) | [`pages`] |
 //!
 //! Imports go downwards in that table's order of dependence: `lattice`
 //! knows only `params`; `energy`, `deposit` and `clusters` know the

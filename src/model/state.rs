@@ -110,6 +110,15 @@ impl State {
     /// Recomputes occupancy, clusters and the energy field from the cell
     /// positions alone and compares them with the incremental state.
     pub fn check_invariants(&self) -> Result<(), InvariantError> {
+        self.check_clusters()?;
+        self.check_energy()
+    }
+
+    /// [`State::check_invariants`] without the energy field: occupancy,
+    /// membership, labels and connectivity. For a state whose field was
+    /// just rebuilt from its cells (a restored checkpoint), where comparing
+    /// it with a second rebuild could not fail.
+    pub fn check_clusters(&self) -> Result<(), InvariantError> {
         let fail = |m: String| Err(InvariantError(m));
         let c = &self.clusters;
         let lat = &self.lattice;
@@ -207,7 +216,14 @@ impl State {
                 ));
             }
         }
-        // The energy field equals a rebuild.
+        Ok(())
+    }
+
+    /// The energy field against a rebuild from the cell positions.
+    fn check_energy(&self) -> Result<(), InvariantError> {
+        let fail = |m: String| Err(InvariantError(m));
+        let lat = &self.lattice;
+        let sites = self.clusters.cell_sites();
         let fresh = self.energy.rebuilt(lat, sites.iter().copied());
         if fresh.keys() != self.energy.keys() {
             let s = (0..lat.sites())
