@@ -125,7 +125,7 @@ unsafe impl GlobalAlloc for HugePageAlloc {
             _ => {}
         }
         // Across the threshold: a fresh block, and a copy.
-        // SAFETY: `new_layout` has a non-zero size (>= the caller's).
+        // SAFETY: `new_layout` has a non-zero size (the caller's contract).
         let new = unsafe { self.alloc(new_layout) };
         if !new.is_null() {
             // SAFETY: both blocks hold at least the smaller size and are
