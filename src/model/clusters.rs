@@ -352,7 +352,7 @@ impl Clusters {
     /// Checks that the parts are self-consistent (sites on the lattice and
     /// distinct, every cell in exactly one member list, `alive` listing the
     /// non-empty lists once each); whether clusters are Moore-connected
-    /// components is left to [`super::state::State::check_invariants`].
+    /// components is left to [`super::state::State::check_clusters`].
     /// O(L^2 + n0).
     pub fn from_parts(lattice: &Lattice, parts: ClustersParts) -> Result<Clusters, PartsError> {
         let fail = |m: String| Err(PartsError(m));

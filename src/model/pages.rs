@@ -40,7 +40,9 @@ pub fn filled<T: Clone>(len: usize, value: T) -> Vec<T> {
     v
 }
 
-/// Below this size an array stays on ordinary pages.
+/// A huge page (2 MiB): the alignment of [`HugePageAlloc`]'s blocks and
+/// the size from which it maps them; a vector of [`filled`] smaller than
+/// two of them stays on ordinary pages.
 const HUGE: usize = 2 << 20;
 
 #[cfg(target_os = "linux")]
@@ -53,21 +55,16 @@ fn advise_huge<T>(v: &Vec<T>) {
     let start = (v.as_ptr() as usize).next_multiple_of(HUGE);
     let end = (v.as_ptr() as usize + bytes) / HUGE * HUGE;
     if end > start {
-        // SAFETY: [start, end) lies inside the vector's own allocation, and
-        // MADV_HUGEPAGE only changes how the kernel backs those pages, not
-        // their contents or validity. An error (no THP support) is ignored.
-        unsafe {
-            libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
-        }
+        advise(start as *mut u8, end - start);
     }
 }
 
 #[cfg(not(target_os = "linux"))]
 fn advise_huge<T>(_: &Vec<T>) {}
 
-/// The system allocator, except for blocks of [`HUGE`] bytes or more on
-/// Linux: those are anonymous mappings of their own, aligned to [`HUGE`]
-/// and marked for huge pages (see the module docs). Small blocks, the
+/// The system allocator, except for blocks of 2 MiB or more on Linux:
+/// those are anonymous mappings of their own, aligned to 2 MiB and marked
+/// for huge pages (see the module docs). Small blocks, the
 /// great majority, are `malloc`'s as before.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct HugePageAlloc;
@@ -201,12 +198,13 @@ fn aligned_range(len: usize, prot: libc::c_int) -> *mut u8 {
     start as *mut u8
 }
 
-/// Marks `[start, start + len)`, pages of a block of [`map`], for huge
-/// pages: it changes how the kernel backs them, not their contents (an
-/// error, no THP support, is ignored).
+/// Marks `[start, start + len)`, page-aligned memory inside one allocation
+/// of ours (a block of [`map`], or the interior of a vector), for huge
+/// pages: it changes how the kernel backs them, not their contents or
+/// validity (an error, no THP support, is ignored).
 #[cfg(target_os = "linux")]
 fn advise(start: *mut u8, len: usize) {
-    // SAFETY: a hint about pages of our own mapping.
+    // SAFETY: a hint about pages of our own allocation.
     unsafe {
         libc::madvise(start.cast(), len, libc::MADV_HUGEPAGE);
     }
