@@ -1,11 +1,13 @@
 //! The eight acceptances of a cell's rolling moves at once (docs/model.md
-//! M8.1), on x86-64 processors with AVX2: the occupancy and the field keys
-//! of the cell's Moore ring are gathered in one instruction each, and the
-//! acceptances of the moves to the empty neighbours in two more. Whether the
-//! processor has AVX2 is detected when the weights are built; without it, on
-//! other processors, and for sites on an edge (whose neighbours are not the
-//! site plus fixed steps), [`super::weights`] reads the ring one neighbour
-//! at a time.
+//! M8.1), on x86-64 processors with AVX2 (and POPCNT, which every AVX2
+//! processor has): the occupancy and the field keys of the cell's Moore ring
+//! are read as three rows of four sites each (plain loads, shuffled into
+//! direction order), and the acceptances of the moves to the empty
+//! neighbours are gathered in two instructions. Whether the processor has
+//! AVX2 is detected when the weights are built; without it, on other
+//! processors, and for sites on an edge (whose neighbours are not the site
+//! plus fixed steps), [`super::weights`] reads the ring one neighbour at a
+//! time.
 //!
 //! **Same bits on either path.** A lane of an occupied neighbour holds +0.0,
 //! and a weight sums all eight lanes in direction order. Acceptances are
@@ -56,9 +58,11 @@ impl Lanes {
         }
     }
 
+    /// AVX2, and POPCNT for the count of empty neighbours in the same body
+    /// (every processor with AVX2 has it).
     #[cfg(target_arch = "x86_64")]
     fn available() -> bool {
-        std::is_x86_feature_detected!("avx2")
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt")
     }
 
     #[cfg(not(target_arch = "x86_64"))]
@@ -126,19 +130,20 @@ impl Lanes {
     }
 
     /// Whether the vector path may read the ring of site `a` = (`x`, `y`):
-    /// off every edge the ring spans `a - l - 1 ..= a + l + 1`, inside the
-    /// site arrays when they hold the whole lattice, and the key of its last
-    /// site read four bytes wide ends inside the keys when one more entry
-    /// follows. This (and AVX2, which a `Lanes` exists only with) is what
-    /// the gathers' safety rests on; table indices are checked where made.
+    /// off every edge the ring's rows span `a - l - 1 ..= a + l + 1`, and
+    /// they are read four entries wide, so the last read entry, `a + l + 2`,
+    /// must lie inside both site arrays (it does when they hold the whole
+    /// lattice and the site is not the last interior one). This (and AVX2,
+    /// which a `Lanes` exists only with) is what the loads' safety rests on;
+    /// table indices are checked where made.
     #[inline(always)]
     fn fits(&self, state: &State, a: u32, x: i32, y: i32) -> bool {
         let l = self.side as usize;
         let interior = x > 0 && y > 0 && x < self.side - 1 && y < self.side - 1;
-        let last = a as usize + l + 1;
+        let last = a as usize + l + 2;
         interior
             && a as usize > l
-            && last + 1 < state.energy.keys().len()
+            && last < state.energy.keys().len()
             && last < state.clusters.site_cells().len()
     }
 }
@@ -148,7 +153,7 @@ impl Lanes {
 /// the empty neighbours returned; `None` when a table index would leave the
 /// table.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn gather(
     lanes: &Lanes,
@@ -159,23 +164,46 @@ unsafe fn gather(
 ) -> Option<u32> {
     use std::arch::x86_64::*;
     let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
-    let base = lanes.zero + i32::from(keys[a as usize]);
-    // SAFETY (loads of eight i32 from arrays of eight).
-    let (steps, own) = unsafe {
+    let l = lanes.side as usize;
+    let a = a as usize;
+    // The ring's three rows, four sites each from column x - 1 on: the
+    // directions of [`DIRS`] are sites 0, 1, 2 of the row above, 0 and 2 of
+    // the cell's row, 0, 1, 2 of the row below (site 1 of the cell's row is
+    // the cell). Plain loads of whole rows instead of gathers.
+    let rows = [a - l - 1, a - 1, a + l - 1];
+    // SAFETY: `fits` checked that each row's four entries lie inside both
+    // slices (three loads of four u32 and three of four u16).
+    let (occupant, key_rows) = unsafe {
         (
-            _mm256_loadu_si256(lanes.steps.as_ptr().cast()),
-            _mm256_loadu_si256(lanes.own.as_ptr().cast()),
+            rows.map(|r| _mm_loadu_si128(cells.as_ptr().add(r).cast())),
+            rows.map(|r| keys.as_ptr().add(r).cast::<i64>().read_unaligned()),
         )
     };
-    let sites = _mm256_add_epi32(_mm256_set1_epi32(a as i32), steps);
-    // SAFETY (both gathers): `fits` checked that every ring site's entry,
-    // and for `keys` the two bytes after it, lie inside the slice.
-    let occupant = unsafe { _mm256_i32gather_epi32::<4>(cells.as_ptr().cast(), sites) };
-    let empty = _mm256_cmpeq_epi32(occupant, _mm256_set1_epi32(-1));
-    let key = _mm256_and_si256(
-        unsafe { _mm256_i32gather_epi32::<2>(keys.as_ptr().cast(), sites) },
-        _mm256_set1_epi32(0xFFFF),
+    let none = _mm_set1_epi32(-1);
+    let [up, mid, down] =
+        occupant.map(|row| _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(row, none))) as u32);
+    let mask = (up & 0b111) | (mid & 1) << 3 | (mid & 0b100) << 2 | (down & 0b111) << 5;
+    // The eight keys in direction order, as u16 lanes: words 0..3 of the
+    // row above, 0 and 2 of the cell's, 0..3 of the row below.
+    let above_mid = _mm_set_epi64x(key_rows[1], key_rows[0]);
+    let picked = _mm_or_si128(
+        _mm_shuffle_epi8(
+            above_mid,
+            _mm_setr_epi8(0, 1, 2, 3, 4, 5, 8, 9, 12, 13, -1, -1, -1, -1, -1, -1),
+        ),
+        _mm_shuffle_epi8(
+            _mm_cvtsi64_si128(key_rows[2]),
+            _mm_setr_epi8(-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 1, 2, 3, 4, 5),
+        ),
     );
+    let key = _mm256_cvtepu16_epi32(picked);
+    let centre = (key_rows[1] >> 16) as u16;
+    let base = lanes.zero + i32::from(centre);
+    // The lanes of the empty neighbours: bit d of the mask, spread.
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let empty = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
+    // SAFETY (loads of eight i32 from an array of eight).
+    let own = unsafe { _mm256_loadu_si256(lanes.own.as_ptr().cast()) };
     let index = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(base), own), key);
     // An empty lane whose index would leave the table: give up (the caller
     // then indexes with bounds checks).
@@ -214,7 +242,7 @@ unsafe fn gather(
         _mm256_storeu_pd(out.as_mut_ptr(), low);
         _mm256_storeu_pd(out.as_mut_ptr().add(4), high);
     }
-    Some(_mm256_movemask_ps(_mm256_castsi256_ps(empty)) as u32)
+    Some(mask)
 }
 
 /// The sum of a ring's eight acceptances in direction order (see the module
@@ -269,8 +297,8 @@ mod tests {
             let (x, y) = state.lattice.xy(s);
             let refused = lanes.ring(&state, &table, s, x, y).is_none();
             let edge = x == 0 || y == 0 || x == 8 || y == 8;
-            // Site (7, 7) is interior, but its last neighbour is the last
-            // site: its key can not be read four bytes wide.
+            // Site (7, 7) is interior, but its row below, read four sites
+            // wide from (6, 8), would end one past the last site.
             if edge || s == 70 {
                 assert!(refused, "site {s}");
             } else if Lanes::available() {

@@ -647,7 +647,7 @@ impl RollWeights {
     /// site's weight, a closure (11 % fewer instructions and about 5 % less
     /// time in a compaction run, measured); only called where the processor
     /// has it.
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,popcnt"))]
     unsafe fn update_window_avx2<P: Physics, R: Rolling>(
         &mut self,
         state: &State,
