@@ -1,7 +1,9 @@
 //! The `cellagg` binary as users drive it: config fixtures, misuse, damaged
 //! checkpoints, resume through the command line, and a real SIGINT.
 
+mod common;
 use cellagg::io::checkpoint::Checkpoint;
+use common::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -22,12 +24,9 @@ fn fixtures(kind: &str) -> Vec<PathBuf> {
     v
 }
 
-/// A fresh empty folder under the system's temporary folder.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cellagg-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh empty folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("cli", name)
 }
 
 fn cellagg(args: &[&str]) -> Output {

@@ -13,6 +13,7 @@
 //! - Reproducibility: same seed, same bytes (through the binary); different
 //!   seeds, different trajectories.
 
+mod common;
 use cellagg::engine::Engine;
 use cellagg::engine::Simulation;
 use cellagg::engine::kmc::{KmcAttempts, SETTLED_MOBILE};
@@ -24,6 +25,7 @@ use cellagg::model::params::{Boundary, CriticalSize, Deposition, Neighbourhood, 
 use cellagg::model::rates::Decision;
 use cellagg::model::rules::{Action, Model, Outcome, Physics, perform};
 use cellagg::model::state::State;
+use common::Scratch;
 use proptest::prelude::*;
 use rand::SeedableRng;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
@@ -1207,12 +1209,9 @@ fn same_seed_same_trajectory_different_seed_different() {
     }
 }
 
-/// A fresh folder under the system's temporary directory.
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("cellagg-core-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder for one test, removed when the test passes.
+fn temp_dir(name: &str) -> Scratch {
+    Scratch::new("core", name)
 }
 
 /// `cellagg run` with a small system; returns the bytes of timeseries.csv.

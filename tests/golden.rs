@@ -21,6 +21,8 @@
 //! cluster is immobile, so `kmc-walls-shells-ncinf` equals its attempts twin
 //! byte for byte.
 
+mod common;
+use common::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -40,7 +42,7 @@ fn cases() -> Vec<PathBuf> {
 
 #[test]
 fn trajectories_match_the_golden_files() {
-    let scratch = std::env::temp_dir().join(format!("cellagg-golden-{}", std::process::id()));
+    let scratch = Scratch::new("golden", "cases");
     let mut failed = Vec::new();
     for case in cases() {
         let name = case.file_name().unwrap().to_string_lossy().into_owned();

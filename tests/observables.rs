@@ -1,6 +1,8 @@
 //! The observables, ensemble, fit, plot and snapshot commands end to end,
 //! through the `cellagg` binary, with small systems (L = 40, 160 cells).
 
+mod common;
+use common::Scratch;
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -25,12 +27,9 @@ fn ok(args: &[&str]) -> Output {
     out
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("cellagg-observables-{name}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder for one test, removed when the test passes.
+fn temp_dir(name: &str) -> Scratch {
+    Scratch::new("observables", name)
 }
 
 fn s(p: &Path) -> &str {

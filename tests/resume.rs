@@ -4,6 +4,7 @@
 //! samples, at a sample time, after an arbitrary event, and when a finished
 //! run is extended to a larger t_max.
 
+mod common;
 use cellagg::engine::{EngineKind, Simulation};
 use cellagg::io::checkpoint::{self, Checkpoint};
 use cellagg::model::params::{Boundary, Order, Params};
@@ -11,15 +12,13 @@ use cellagg::observe::schedule::SampleSpec;
 use cellagg::run::driver::{self, RunEnd, RunOptions};
 use cellagg::run::observers::Timeseries;
 use cellagg::run::session::{Records, Resume, RunInfo, Session, SessionOptions, write_run_info};
+use common::Scratch;
 use std::ops::ControlFlow;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// A fresh empty folder under the system's temporary folder.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cellagg-resume-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh empty folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("resume", name)
 }
 
 /// The cases: (engine, order, boundary), small systems that still merge,

@@ -4,7 +4,9 @@
 //! environment), interrupted and continued, locked, merged and refused.
 //! (A real Slurm scheduler and GNU parallel: `tests/slurm/scan.sh`.)
 
+mod common;
 use cellagg::io::table::Table;
+use common::Scratch;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -12,12 +14,9 @@ use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_cellagg");
 
-/// A fresh empty folder for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cellagg-scan-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh empty folder for one test, removed when the test passes.
+fn scratch(name: &str) -> Scratch {
+    Scratch::new("scan", name)
 }
 
 fn run(args: &[&str]) -> Output {
