@@ -682,9 +682,12 @@ impl RollWeights {
         found.clear();
         self.sites
             .for_each_in(window, periodic, |s, x, y| found.push((s, x, y)));
+        // Grown, never cleared: every entry read below was written in this
+        // pass (no fill per window).
         let mut changed = std::mem::take(&mut self.batch);
-        changed.clear();
-        changed.resize(found.len(), (0, 0.0));
+        if changed.len() < found.len() {
+            changed.resize(found.len(), (0, 0.0));
+        }
         let mut k = 0;
         let mut last: Option<(u32, Option<f64>)> = None;
         for &(s, x, y) in &found {
@@ -706,8 +709,7 @@ impl RollWeights {
             changed[k] = (c as usize, w);
             k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
         }
-        changed.truncate(k);
-        for &(c, w) in &changed {
+        for &(c, w) in &changed[..k] {
             self.tree.set(c, w);
         }
         self.found = found;
