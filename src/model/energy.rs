@@ -182,11 +182,6 @@ impl EnergyField {
     /// a cell contributes nothing at its own site.
     pub fn shift(&mut self, lattice: &Lattice, s: u32, to: u32, dir: usize) {
         let far = REACH + 1;
-        let Some((x, y)) = away_from_edges(lattice, s, far) else {
-            self.remove(lattice, s);
-            self.add(lattice, to);
-            return;
-        };
         let l = lattice.side() as i32;
         // The pairs of the moving cell: with the cells around `to` (its own
         // contribution there, in the class of the step, excluded) instead of
@@ -200,6 +195,10 @@ impl EnergyField {
             let own = u64::from(own == Some(k));
             *pairs = *pairs + u64::from(after[k]) - own - u64::from(before[k]);
         }
+        let Some((x, y)) = away_from_edges(lattice, s, far) else {
+            self.shift_near_edges(lattice, s, dir);
+            return;
+        };
         let shift = self.shifts[dir];
         for (r, pattern) in shift.iter().enumerate() {
             let first = ((y + r as i32 - far) * l + x - far) as usize;
@@ -208,6 +207,58 @@ impl EnergyField {
                 .expect("a row has SHIFT_COLS keys");
             for (key, &p) in row.iter_mut().zip(pattern) {
                 *key = key.wrapping_add(p);
+            }
+        }
+    }
+
+    /// The keys' part of [`EnergyField::shift`] for a cell at `s` within
+    /// reach + 1 of an edge: the same pattern, its rows and columns wrapped
+    /// on the torus or clipped at walls (a row that lies inside the lattice
+    /// is still added whole). The pattern is the kernel around the target
+    /// less the kernel around `s`, so adding each entry at its wrapped site,
+    /// or only at the sites that exist, is what `remove` then `add` do
+    /// (entries that wrap onto one site on a small torus add up there, as
+    /// the two kernels' strides would).
+    #[inline(never)]
+    fn shift_near_edges(&mut self, lattice: &Lattice, s: u32, dir: usize) {
+        let shift = self.shifts[dir];
+        let far = REACH + 1;
+        let l = lattice.side() as i32;
+        let periodic = lattice.boundary() == Boundary::Periodic;
+        let (x, y) = lattice.xy(s);
+        // A coordinate within `far` of the lattice (|v - x| <= far, and
+        // L > far): wrapped by one step, or `None` off a wall.
+        let fold = |v: i32| {
+            if (0..l).contains(&v) {
+                Some(v)
+            } else if periodic {
+                Some(if v < 0 { v + l } else { v - l })
+            } else {
+                None
+            }
+        };
+        let x0 = x - far;
+        let whole = x0 >= 0 && x0 + SHIFT_COLS as i32 <= l;
+        for (r, pattern) in shift.iter().enumerate() {
+            let Some(row_y) = fold(y + r as i32 - far) else {
+                continue;
+            };
+            let row = (row_y * l) as usize;
+            if whole {
+                let first = row + x0 as usize;
+                let keys: &mut [u16; SHIFT_COLS] = (&mut self.keys[first..first + SHIFT_COLS])
+                    .try_into()
+                    .expect("a row has SHIFT_COLS keys");
+                for (key, &p) in keys.iter_mut().zip(pattern) {
+                    *key = key.wrapping_add(p);
+                }
+                continue;
+            }
+            for (c, &p) in pattern.iter().enumerate() {
+                if let Some(column) = fold(x0 + c as i32) {
+                    let key = &mut self.keys[row + column as usize];
+                    *key = key.wrapping_add(p);
+                }
             }
         }
     }
@@ -574,23 +625,30 @@ mod tests {
         // neighbourhoods and boundaries, onto empty and occupied sites (a
         // translation moves its cells one at a time).
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        // Sides from the smallest lattice (7, where the shift's 9 columns
+        // wrap onto themselves) to one with an interior.
         for_each_case(|boundary, nb| {
-            let lat = Lattice::new(13, boundary);
-            let occupied: Vec<u32> = (0..169).filter(|_| rng.random_bool(0.3)).collect();
-            let mut field = EnergyField::new(&lat, nb, [3.0, 2.0, 1.0]);
-            occupied.iter().for_each(|&s| field.add(&lat, s));
-            for &s in &occupied {
-                for (dir, _) in DIRS.iter().enumerate() {
-                    let Some(to) = lat.neighbour(s, dir) else {
-                        continue;
-                    };
-                    let mut shifted = field.clone();
-                    shifted.shift(&lat, s, to, dir);
-                    let mut slow = field.clone();
-                    slow.remove(&lat, s);
-                    slow.add(&lat, to);
-                    assert_eq!(shifted.keys, slow.keys, "{nb:?} {boundary:?} {s} {dir}");
-                    assert_eq!(shifted.pairs, slow.pairs, "{nb:?} {boundary:?} {s} {dir}");
+            for side in [7, 8, 9, 13] {
+                let lat = Lattice::new(side, boundary);
+                let occupied: Vec<u32> = (0..lat.sites() as u32)
+                    .filter(|_| rng.random_bool(0.3))
+                    .collect();
+                let mut field = EnergyField::new(&lat, nb, [3.0, 2.0, 1.0]);
+                occupied.iter().for_each(|&s| field.add(&lat, s));
+                for &s in &occupied {
+                    for (dir, _) in DIRS.iter().enumerate() {
+                        let Some(to) = lat.neighbour(s, dir) else {
+                            continue;
+                        };
+                        let mut shifted = field.clone();
+                        shifted.shift(&lat, s, to, dir);
+                        let mut slow = field.clone();
+                        slow.remove(&lat, s);
+                        slow.add(&lat, to);
+                        let case = format!("{nb:?} {boundary:?} L = {side} {s} {dir}");
+                        assert_eq!(shifted.keys, slow.keys, "{case}");
+                        assert_eq!(shifted.pairs, slow.pairs, "{case}");
+                    }
                 }
             }
         });
