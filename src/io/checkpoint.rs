@@ -267,8 +267,13 @@ impl<C: Serialize> Checkpoint<C> {
     /// the header), a second streams it after the header. Both passes give
     /// the same bytes (serialisation is a pure function of `self`).
     pub fn encode_to(&self, out: &mut dyn Write) -> io::Result<()> {
-        let mut digest = Digest::default();
+        // Buffered, so that the CRC is updated a chunk at a time rather than
+        // once per token (the same CRC: it does not depend on the chunks).
+        let mut digest = io::BufWriter::with_capacity(DIGEST_CHUNK, Digest::default());
         serde_json::to_writer(&mut digest, self).map_err(io::Error::other)?;
+        let digest = digest
+            .into_inner()
+            .map_err(io::IntoInnerError::into_error)?;
         let crc = digest.crc.finalize();
         writeln!(
             out,
@@ -494,6 +499,9 @@ impl Checkpoint {
         Checkpoint::decode(&bytes)
     }
 }
+
+/// Bytes handed to the digest at a time by [`Checkpoint::encode_to`].
+const DIGEST_CHUNK: usize = 1 << 14;
 
 /// A writer that keeps only the length and CRC-32 of what passes through.
 #[derive(Default)]

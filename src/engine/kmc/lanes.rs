@@ -139,12 +139,12 @@ impl Lanes {
     #[inline(always)]
     fn fits(&self, state: &State, a: u32, x: i32, y: i32) -> bool {
         let l = self.side as usize;
-        let interior = x > 0 && y > 0 && x < self.side - 1 && y < self.side - 1;
+        // 1 <= x, y <= side - 2, one unsigned comparison each (which also
+        // gives a > l).
+        let inner = (self.side - 2) as u32;
+        let interior = ((x - 1) as u32) < inner && ((y - 1) as u32) < inner;
         let last = a as usize + l + 2;
-        interior
-            && a as usize > l
-            && last < state.energy.keys().len()
-            && last < state.clusters.site_cells().len()
+        interior && last < state.energy.keys().len() && last < state.clusters.site_cells().len()
     }
 }
 
@@ -180,9 +180,15 @@ unsafe fn gather(
         )
     };
     let none = _mm_set1_epi32(-1);
-    let [up, mid, down] =
-        occupant.map(|row| _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(row, none))) as u32);
-    let mask = (up & 0b111) | (mid & 1) << 3 | (mid & 0b100) << 2 | (down & 0b111) << 5;
+    let [up, mid, down] = occupant.map(|row| _mm_cmpeq_epi32(row, none));
+    // The twelve empty flags as bytes (up, mid, down, four each), the eight
+    // of the ring picked in direction order, then their signs as bits.
+    let flags = _mm_packs_epi16(_mm_packs_epi32(up, mid), _mm_packs_epi32(down, down));
+    let ring = _mm_shuffle_epi8(
+        flags,
+        _mm_setr_epi8(0, 1, 2, 4, 6, 8, 9, 10, -1, -1, -1, -1, -1, -1, -1, -1),
+    );
+    let mask = _mm_movemask_epi8(ring) as u32;
     // The eight keys in direction order, as u16 lanes: words 0..3 of the
     // row above, 0 and 2 of the cell's, 0..3 of the row below.
     let above_mid = _mm_set_epi64x(key_rows[1], key_rows[0]);
