@@ -39,6 +39,12 @@ pub const KEY_STRIDES: [i32; 3] = [35 * 51, 51, 1];
 /// 35 and 51).
 pub const DIFF_REACH: [i32; 3] = [9, 17, 25];
 
+/// The largest key of any state: the counts of full classes (8, 16, 24),
+/// one below [`DIFF_REACH`] in every digit.
+pub const KEY_MAX: i32 = KEY_STRIDES[0] * (DIFF_REACH[0] - 1)
+    + KEY_STRIDES[1] * (DIFF_REACH[1] - 1)
+    + (DIFF_REACH[2] - 1);
+
 /// The key of the digits `DIFF_REACH`: the key of d = 0.
 pub const DIFF_ZERO: i32 =
     KEY_STRIDES[0] * DIFF_REACH[0] + KEY_STRIDES[1] * DIFF_REACH[1] + DIFF_REACH[2];

@@ -22,6 +22,7 @@
 //! branches and loads; the gain is about a tenth of a compaction run (see
 //! the README's benchmarks).
 
+use crate::model::energy::KEY_MAX;
 use crate::model::lattice::{DIRS, Lattice};
 use crate::model::state::State;
 
@@ -38,35 +39,56 @@ pub(super) struct Lanes {
     own: [i32; 8],
     zero: i32,
     side: i32,
+    /// The table's length: with keys at most [`KEY_MAX`], every index
+    /// `zero + key(a) + own[d] - key(s)` lies below it (checked when the
+    /// path is made).
+    table_len: usize,
 }
 
 impl Lanes {
-    /// The vector path for `lattice` and a table indexed by `zero` and
-    /// `own` (see [`Lanes::own`]), when this processor has AVX2.
-    pub(super) fn detect(lattice: &Lattice, own: [i32; 8], zero: i32) -> Option<Lanes> {
-        Self::available().then(|| Self::new(lattice, own, zero))
+    /// The vector path for `lattice` and a table of `table_len` entries
+    /// indexed by `zero` and `own` (see [`Lanes::own`]), when this
+    /// processor has AVX2 and every key up to [`KEY_MAX`] gives an index
+    /// inside the table.
+    pub(super) fn detect(
+        lattice: &Lattice,
+        own: [i32; 8],
+        zero: i32,
+        table_len: usize,
+    ) -> Option<Lanes> {
+        Self::available()
+            .then(|| Self::new(lattice, own, zero, table_len))
+            .flatten()
     }
 
-    /// The vector path, without asking the processor (tests).
-    fn new(lattice: &Lattice, own: [i32; 8], zero: i32) -> Lanes {
+    /// The vector path, without asking the processor (tests); `None` when
+    /// some pair of keys at most [`KEY_MAX`] would index outside the table.
+    /// The keys read are clamped to [`KEY_MAX`] (the keys of a valid state
+    /// are at most that, so nothing changes for them), so this check once
+    /// is what keeps every table read of the path inside the table.
+    fn new(lattice: &Lattice, own: [i32; 8], zero: i32, table_len: usize) -> Option<Lanes> {
         let side = lattice.side() as i32;
-        Lanes {
+        let (low, high) = (own.iter().min()?, own.iter().max()?);
+        let first = i64::from(zero) + i64::from(*low) - i64::from(KEY_MAX);
+        let last = i64::from(zero) + i64::from(*high) + i64::from(KEY_MAX);
+        (first >= 0 && last < table_len as i64).then(|| Lanes {
             steps: DIRS.map(|(dx, dy)| dy * side + dx),
             own,
             zero,
             side,
-        }
+            table_len,
+        })
     }
 
     /// AVX2, and POPCNT for the count of empty neighbours in the same body
     /// (every processor with AVX2 has it).
     #[cfg(target_arch = "x86_64")]
-    fn available() -> bool {
+    pub(super) fn available() -> bool {
         std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt")
     }
 
     #[cfg(not(target_arch = "x86_64"))]
-    fn available() -> bool {
+    pub(super) fn available() -> bool {
         false
     }
 
@@ -95,14 +117,14 @@ impl Lanes {
         x: i32,
         y: i32,
     ) -> Option<([f64; 8], u32)> {
-        if !self.fits(state, a, x, y) {
+        if !self.fits(state, a, x, y) || table.len() < self.table_len {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
         {
             let mut acceptances = [0.0; 8];
-            // SAFETY: see `fits`.
-            let mask = unsafe { gather(self, state, table, a, &mut acceptances) }?;
+            // SAFETY: see `fits`, and the table is as long as `new` checked.
+            let mask = unsafe { gather(self, state, table, a, &mut acceptances) };
             Some((acceptances, mask))
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -148,20 +170,14 @@ impl Lanes {
     }
 }
 
-/// [`Lanes::ring`] once [`Lanes::fits`] holds: the acceptances of the ring
-/// of site `a` into `out` (lanes of occupied neighbours +0.0), the mask of
-/// the empty neighbours returned; `None` when a table index would leave the
-/// table.
+/// [`Lanes::ring`] once [`Lanes::fits`] holds and `table` is at least
+/// `lanes.table_len` long: the acceptances of the ring of site `a` into
+/// `out` (lanes of occupied neighbours +0.0), the mask of the empty
+/// neighbours returned.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
 #[inline]
-unsafe fn gather(
-    lanes: &Lanes,
-    state: &State,
-    table: &[f64],
-    a: u32,
-    out: &mut [f64; 8],
-) -> Option<u32> {
+unsafe fn gather(lanes: &Lanes, state: &State, table: &[f64], a: u32, out: &mut [f64; 8]) -> u32 {
     use std::arch::x86_64::*;
     let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
     let l = lanes.side as usize;
@@ -202,31 +218,24 @@ unsafe fn gather(
             _mm_setr_epi8(-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 1, 2, 3, 4, 5),
         ),
     );
-    let key = _mm256_cvtepu16_epi32(picked);
-    let centre = (key_rows[1] >> 16) as u16;
-    let base = lanes.zero + i32::from(centre);
+    // Keys clamped to KEY_MAX (no change for a valid state), so that every
+    // index below lies inside the table (`Lanes::new`).
+    let key = _mm256_min_epi32(_mm256_cvtepu16_epi32(picked), _mm256_set1_epi32(KEY_MAX));
+    let centre = i32::from((key_rows[1] >> 16) as u16).min(KEY_MAX);
+    let base = lanes.zero + centre;
     // The lanes of the empty neighbours: bit d of the mask, spread.
     let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
     let empty = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
     // SAFETY (loads of eight i32 from an array of eight).
     let own = unsafe { _mm256_loadu_si256(lanes.own.as_ptr().cast()) };
     let index = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(base), own), key);
-    // An empty lane whose index would leave the table: give up (the caller
-    // then indexes with bounds checks).
-    let outside = _mm256_or_si256(
-        _mm256_cmpgt_epi32(_mm256_setzero_si256(), index),
-        _mm256_cmpgt_epi32(index, _mm256_set1_epi32(table.len() as i32 - 1)),
-    );
-    if _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(outside, empty))) != 0 {
-        return None;
-    }
     let widen = |half: __m128i| _mm256_castsi256_pd(_mm256_cvtepi32_epi64(half));
     let (low_empty, high_empty) = (
         widen(_mm256_castsi256_si128(empty)),
         widen(_mm256_extracti128_si256::<1>(empty)),
     );
-    // SAFETY: only the lanes of empty neighbours are read, at indices
-    // checked above to lie inside the table.
+    // SAFETY: only the lanes of empty neighbours are read, at indices that
+    // lie inside the table (clamped keys, and the bounds of `Lanes::new`).
     let (low, high) = unsafe {
         (
             _mm256_mask_i32gather_pd::<8>(
@@ -248,7 +257,7 @@ unsafe fn gather(
         _mm256_storeu_pd(out.as_mut_ptr(), low);
         _mm256_storeu_pd(out.as_mut_ptr().add(4), high);
     }
-    Some(mask)
+    mask
 }
 
 /// The sum of a ring's eight acceptances in direction order (see the module
@@ -280,7 +289,8 @@ mod tests {
     fn steps_are_the_moore_neighbours_off_the_edges() {
         for boundary in [Boundary::Periodic, Boundary::Walls] {
             let lattice = Lattice::new(7, boundary);
-            let lanes = Lanes::new(&lattice, [0; 8], 0);
+            let lanes =
+                Lanes::new(&lattice, [0; 8], KEY_MAX, 4 * KEY_MAX as usize).expect("bounds hold");
             for s in 0..49u32 {
                 let (x, y) = lattice.xy(s);
                 if x > 0 && y > 0 && x < 6 && y < 6 {
@@ -298,7 +308,7 @@ mod tests {
         let state = corner_cell();
         // Any difference of two keys is an index of this table.
         let table = vec![1.0; 1 << 17];
-        let lanes = Lanes::new(&state.lattice, [0; 8], 1 << 16);
+        let lanes = Lanes::new(&state.lattice, [0; 8], 1 << 16, table.len()).expect("bounds hold");
         for s in 0..81u32 {
             let (x, y) = state.lattice.xy(s);
             let refused = lanes.ring(&state, &table, s, x, y).is_none();
@@ -314,20 +324,47 @@ mod tests {
     }
 
     #[test]
-    fn a_table_index_outside_the_table_is_refused() {
-        if !Lanes::available() {
-            return;
-        }
-        let state = corner_cell();
-        let table = [1.0; 4];
-        let reads = |zero: i32, own: [i32; 8]| {
-            let lanes = Lanes::new(&state.lattice, own, zero);
-            lanes.ring(&state, &table, 40, 4, 4).is_some()
-        };
-        assert!(reads(3, [0; 8]));
-        assert!(!reads(4, [0; 8]));
+    fn a_table_that_some_pair_of_keys_would_leave_is_refused() {
+        let lattice = Lattice::new(9, Boundary::Walls);
+        let made = |zero: i32, own: [i32; 8], len: usize| Lanes::new(&lattice, own, zero, len);
+        let k = KEY_MAX as usize;
+        // Indices run from zero + min(own) - KEY_MAX to zero + max(own) +
+        // KEY_MAX.
+        assert!(made(KEY_MAX, [0; 8], 2 * k + 1).is_some());
+        assert!(made(KEY_MAX, [0; 8], 2 * k).is_none());
+        assert!(made(KEY_MAX - 1, [0; 8], 4 * k).is_none());
         let mut own = [0; 8];
-        own[5] = -4;
-        assert!(!reads(3, own));
+        own[5] = 3;
+        assert!(made(KEY_MAX, own, 2 * k + 1).is_none());
+        assert!(made(KEY_MAX, own, 2 * k + 4).is_some());
+        own[2] = -1;
+        assert!(made(KEY_MAX, own, 2 * k + 4).is_none());
+        // And a table shorter than the one the path was made for is not
+        // read.
+        let state = corner_cell();
+        let lanes = Lanes::new(&state.lattice, [0; 8], KEY_MAX, 2 * k + 1).expect("bounds hold");
+        if Lanes::available() {
+            assert!(
+                lanes
+                    .ring(&state, &vec![1.0; 2 * k + 1], 40, 4, 4)
+                    .is_some()
+            );
+        }
+        assert!(lanes.ring(&state, &vec![1.0; 2 * k], 40, 4, 4).is_none());
+    }
+
+    #[test]
+    fn the_largest_keys_index_inside_the_acceptance_table() {
+        use crate::model::energy::{DIFF_REACH, DIFF_ZERO, KEY_STRIDES};
+        let len = (2 * DIFF_REACH[0] + 1) * KEY_STRIDES[0];
+        assert!(
+            Lanes::new(
+                &Lattice::new(9, Boundary::Walls),
+                [KEY_STRIDES[0]; 8],
+                DIFF_ZERO,
+                len as usize
+            )
+            .is_some()
+        );
     }
 }

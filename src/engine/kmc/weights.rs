@@ -377,6 +377,7 @@ impl RollWeights {
     pub fn build<P: Physics, R: Rolling>(state: &State, physics: &P, settled: bool) -> RollWeights {
         let energy = &state.energy;
         let table = AcceptanceTable::shared(energy);
+        let table_len = table.values.len();
         let zero = table.zero;
         let own = DIRS.map(|(dx, dy)| {
             let mut o = [0; 3];
@@ -395,7 +396,7 @@ impl RollWeights {
             dirty: Vec::new(),
             batch: Vec::new(),
             found: Vec::new(),
-            lanes: Lanes::detect(&state.lattice, own, zero),
+            lanes: Lanes::detect(&state.lattice, own, zero, table_len),
             settled: false,
         };
         if settled {
@@ -981,7 +982,7 @@ mod tests {
         });
         // Without AVX2 there is nothing to compare; with it, every interior
         // site but the last of every lattice with one.
-        if Lanes::detect(&Lattice::new(3, Boundary::Periodic), [0; 8], 0).is_some() {
+        if Lanes::available() {
             assert!(compared > 1000, "{compared} rings compared");
         }
     }
