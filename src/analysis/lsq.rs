@@ -1,12 +1,12 @@
 //! Least-squares pieces shared by the fits: a Levenberg-Marquardt fit of
-//! positive parameters in log space inside a box ([`fit_in_box`], used by
+//! positive parameters in log space inside a box (`fit_in_box`, used by
 //! every fit but the one-parameter K fit), the standard errors of the
 //! parameters at the optimum, the RMS of residuals, and the parts of a fit's
 //! result that every fit reports: the data used and the residuals
 //! ([`FitData`]), and what Levenberg-Marquardt said ([`Convergence`]).
 //!
 //! Cost: the standard errors are O(m p^2 + p^3) for m residuals and p
-//! parameters; the RMS is O(m); [`fit_in_box`] costs 2p + 1 evaluations of
+//! parameters; the RMS is O(m); `fit_in_box` costs 2p + 1 evaluations of
 //! the residuals per iteration (a central finite-difference Jacobian).
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, MinimizationReport};

@@ -181,8 +181,9 @@ impl EnergyField {
 
     /// Records the cell at `s` moving to its neighbour `to` in direction
     /// `dir` (an index into [`DIRS`]): `remove(s)` then `add(to)`, in one
-    /// pass over the difference of the two kernels away from the edges
-    /// (8 rows of 9 keys instead of 14 rows of 7). Exact in any
+    /// pass over the difference of the two kernels (9 rows of 9 keys instead
+    /// of 14 rows of 7; wrapped or clipped near an edge,
+    /// `shift_near_edges`). Exact in any
     /// configuration, even with `to` occupied (a translation moves its
     /// cells one by one): counts and pairs are sums over pairs of cells, and
     /// a cell contributes nothing at its own site.

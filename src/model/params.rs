@@ -198,7 +198,7 @@ pub struct Params {
     pub deposition: Deposition,
     /// Visiting order of the sweep engine (M5).
     pub order: Order,
-    /// RNG seed (any `u64`; see [`seed`] for seeds of 2^63 and above in
+    /// RNG seed (any `u64`; see `seed` for seeds of 2^63 and above in
     /// TOML).
     #[serde(deserialize_with = "seed::deserialize")]
     pub seed: u64,

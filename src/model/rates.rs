@@ -4,7 +4,7 @@
 //! Conventions: probabilities are per action (one tick of a cluster's clock,
 //! that is one turn in a sweep); rates are per sweep. For a cluster of n
 //! cells:
-//! - p_move(n) = [n < n_c] min(1, mu/n) (M6.1; [`mobile`] is the n_c rule);
+//! - p_move(n) = \[n < n_c\] min(1, mu/n) (M6.1; [`mobile`] is the n_c rule);
 //! - P_r(n) = [n >= 2] min(1, beta n), the rolling probability once no move
 //!   was drawn (M6.2);
 //! - p_roll(n) = (1 - p_move(n)) P_r(n), and the event rate

@@ -327,7 +327,7 @@ impl Scalars {
 /// taken (the clusters are added up in the same order).
 ///
 /// A frame is 4 bytes per cell: the first site of each cluster carries
-/// [`FIRST`] (sites are below 2^31, `MAX_L`^2), instead of an array of
+/// `FIRST` (sites are below 2^31, `MAX_L`^2), instead of an array of
 /// cluster ends, which would be 4 more bytes per cluster id.
 #[derive(Debug)]
 pub struct Frame {

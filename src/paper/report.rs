@@ -1,7 +1,7 @@
 //! The files of a reproduction: `report.md` (what ran, the claim table,
 //! the fits, the fractal dimension, the deposition, the engines, the
 //! figures and the decisions the paper leaves open) and `summary.json` (the
-//! same numbers for programs) ([`write`]).
+//! same numbers for programs) ([`write()`]).
 //!
 //! Every verdict and every sentence that depends on the data is computed
 //! here from [`Claim`]s and fits; the fixed text only explains.

@@ -103,9 +103,9 @@ impl Lanes {
     /// its move to each Moore neighbour in [`DIRS`] order, read from
     /// `table` (+0.0 for an occupied neighbour), and the mask of the empty
     /// neighbours (bit d for direction d). `None` for a site on an edge, for
-    /// the last interior site (the key of its last neighbour can not be read
-    /// four bytes wide), or when a table index would fall out of the table
-    /// (then the caller's indexing reports the broken invariant).
+    /// the last interior site (its row below can not be read four sites
+    /// wide), or for a table shorter than the one the path was made for
+    /// (then the caller reads the ring one neighbour at a time).
     // Always inlined (with `ring_sum` and `fits`), so that in a caller
     // compiled for AVX2 `gather` is inlined too.
     #[inline(always)]
@@ -157,7 +157,8 @@ impl Lanes {
     /// must lie inside both site arrays (it does when they hold the whole
     /// lattice and the site is not the last interior one). This (and AVX2,
     /// which a `Lanes` exists only with) is what the loads' safety rests on;
-    /// table indices are checked where made.
+    /// the table reads' safety rests on the clamped keys and the bounds
+    /// checked by [`Lanes::new`].
     #[inline(always)]
     fn fits(&self, state: &State, a: u32, x: i32, y: i32) -> bool {
         let l = self.side as usize;

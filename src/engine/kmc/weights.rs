@@ -41,7 +41,7 @@
 //! from a checkpoint.
 //!
 //! **The ring of a cell** (its 8 neighbours' occupancy and keys, and the
-//! acceptances of the moves to the empty ones) is read by [`super::lanes`]
+//! acceptances of the moves to the empty ones) is read by `super::lanes`
 //! in a few AVX2 instructions where the processor has them, one neighbour
 //! at a time elsewhere, with the same bits either way.
 //!

@@ -126,7 +126,7 @@ fn json_text(v: &serde_json::Value) -> String {
     }
 }
 
-/// The shown parameters of a `params` JSON object, in [`SHOWN`] order.
+/// The shown parameters of a `params` JSON object, in `SHOWN` order.
 pub fn params_of(value: &serde_json::Value) -> Vec<(String, String)> {
     SHOWN
         .iter()
