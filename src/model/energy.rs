@@ -24,7 +24,7 @@
 //! `rings`, 12 for `shells`.
 
 use super::lattice::{DIRS, Lattice};
-use super::params::{Boundary, Neighbourhood};
+use super::params::Neighbourhood;
 
 /// Place values of the three counts in a key. The radices of the two lower
 /// digits, 35 and 51, hold a difference of two counts plus or minus one in
@@ -208,13 +208,19 @@ impl EnergyField {
         };
         let shift = self.shifts[dir];
         for (r, pattern) in shift.iter().enumerate() {
-            let first = ((y + r as i32 - far) * l + x - far) as usize;
-            let row: &mut [u16; SHIFT_COLS] = (&mut self.keys[first..first + SHIFT_COLS])
-                .try_into()
-                .expect("a row has SHIFT_COLS keys");
-            for (key, &p) in row.iter_mut().zip(pattern) {
-                *key = key.wrapping_add(p);
-            }
+            self.add_row(((y + r as i32 - far) * l + x - far) as usize, pattern);
+        }
+    }
+
+    /// Adds one row of a shift pattern to the keys from site `first` on
+    /// (the compiler vectorises it).
+    #[inline]
+    fn add_row(&mut self, first: usize, pattern: &[u16; SHIFT_COLS]) {
+        let row: &mut [u16; SHIFT_COLS] = (&mut self.keys[first..first + SHIFT_COLS])
+            .try_into()
+            .expect("a row has SHIFT_COLS keys");
+        for (key, &p) in row.iter_mut().zip(pattern) {
+            *key = key.wrapping_add(p);
         }
     }
 
@@ -231,38 +237,22 @@ impl EnergyField {
         let shift = self.shifts[dir];
         let far = REACH + 1;
         let l = lattice.side() as i32;
-        let periodic = lattice.boundary() == Boundary::Periodic;
         let (x, y) = lattice.xy(s);
-        // A coordinate within `far` of the lattice (|v - x| <= far, and
-        // L > far): wrapped by one step, or `None` off a wall.
-        let fold = |v: i32| {
-            if (0..l).contains(&v) {
-                Some(v)
-            } else if periodic {
-                Some(if v < 0 { v + l } else { v - l })
-            } else {
-                None
-            }
-        };
+        // Every coordinate below is within `far` (< L) of the lattice, as
+        // `Lattice::fold` requires.
         let x0 = x - far;
         let whole = x0 >= 0 && x0 + SHIFT_COLS as i32 <= l;
         for (r, pattern) in shift.iter().enumerate() {
-            let Some(row_y) = fold(y + r as i32 - far) else {
+            let Some(row_y) = lattice.fold(y + r as i32 - far) else {
                 continue;
             };
             let row = (row_y * l) as usize;
             if whole {
-                let first = row + x0 as usize;
-                let keys: &mut [u16; SHIFT_COLS] = (&mut self.keys[first..first + SHIFT_COLS])
-                    .try_into()
-                    .expect("a row has SHIFT_COLS keys");
-                for (key, &p) in keys.iter_mut().zip(pattern) {
-                    *key = key.wrapping_add(p);
-                }
+                self.add_row(row + x0 as usize, pattern);
                 continue;
             }
             for (c, &p) in pattern.iter().enumerate() {
-                if let Some(column) = fold(x0 + c as i32) {
+                if let Some(column) = lattice.fold(x0 + c as i32) {
                     let key = &mut self.keys[row + column as usize];
                     *key = key.wrapping_add(p);
                 }
@@ -486,24 +476,10 @@ fn for_kernel(
 ) {
     let l = lattice.side() as i32;
     let (x, y) = lattice.xy(s);
-    let periodic = lattice.boundary() == Boundary::Periodic;
     for &(dx, dy, k) in kernel {
-        let (mut nx, mut ny) = (x + dx, y + dy);
-        if periodic {
-            if nx < 0 {
-                nx += l
-            } else if nx >= l {
-                nx -= l
-            }
-            if ny < 0 {
-                ny += l
-            } else if ny >= l {
-                ny -= l
-            }
-        } else if nx < 0 || ny < 0 || nx >= l || ny >= l {
-            continue;
+        if let (Some(nx), Some(ny)) = (lattice.fold(x + dx), lattice.fold(y + dy)) {
+            f((ny * l + nx) as usize, k as usize);
         }
-        f((ny * l + nx) as usize, k as usize);
     }
 }
 
@@ -531,6 +507,7 @@ pub fn brute_total_energy(
 mod tests {
     use super::*;
     use crate::model::lattice::NO_SITE;
+    use crate::model::params::Boundary;
     use rand::{RngExt, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 

@@ -160,23 +160,29 @@ impl Lattice {
         self.moore_row(s).map(|n| (n != NO_SITE).then_some(n))
     }
 
+    /// A coordinate less than one side off the lattice (-L < v < 2L), back
+    /// on it: wrapped by one step on the torus, `None` past a wall. No
+    /// division, for paths that walk a few sites around a known one.
+    #[inline]
+    pub fn fold(&self, v: i32) -> Option<i32> {
+        let l = self.l as i32;
+        debug_assert!(-l < v && v < 2 * l, "coordinate {v} on a side of {l}");
+        if (0..l).contains(&v) {
+            Some(v)
+        } else if self.boundary == Boundary::Periodic {
+            Some(if v < 0 { v + l } else { v - l })
+        } else {
+            None
+        }
+    }
+
     /// [`Lattice::moore_row`] of a site on an edge: its coordinates once,
     /// then each neighbour's by one step of wrapping (or a wall test), not a
     /// division and two remainders per direction as [`Lattice::offset`].
     #[inline(never)]
     fn edge_row(&self, s: u32) -> [u32; 8] {
-        let l = self.l as i32;
         let (x, y) = self.xy(s);
-        let periodic = self.boundary == Boundary::Periodic;
-        // A coordinate one step off the lattice: wrapped, or `None` at a
-        // wall.
-        let fold = |v: i32| match v {
-            -1 if periodic => Some(l - 1),
-            v if v == l && periodic => Some(0),
-            v if (0..l).contains(&v) => Some(v),
-            _ => None,
-        };
-        DIRS.map(|(dx, dy)| match (fold(x + dx), fold(y + dy)) {
+        DIRS.map(|(dx, dy)| match (self.fold(x + dx), self.fold(y + dy)) {
             (Some(nx), Some(ny)) => self.site(nx, ny),
             _ => NO_SITE,
         })
