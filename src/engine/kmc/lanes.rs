@@ -353,19 +353,4 @@ mod tests {
         }
         assert!(lanes.ring(&state, &vec![1.0; 2 * k], 40, 4, 4).is_none());
     }
-
-    #[test]
-    fn the_largest_keys_index_inside_the_acceptance_table() {
-        use crate::model::energy::{DIFF_REACH, DIFF_ZERO, KEY_STRIDES};
-        let len = (2 * DIFF_REACH[0] + 1) * KEY_STRIDES[0];
-        assert!(
-            Lanes::new(
-                &Lattice::new(9, Boundary::Walls),
-                [KEY_STRIDES[0]; 8],
-                DIFF_ZERO,
-                len as usize
-            )
-            .is_some()
-        );
-    }
 }

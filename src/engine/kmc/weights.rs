@@ -987,6 +987,23 @@ mod tests {
         }
     }
 
+    /// The acceptance table itself (not a length worked out beside it)
+    /// passes the bounds that `Lanes::new` checks, for both neighbourhoods:
+    /// wherever the processor has AVX2 the weights get the vector path.
+    #[test]
+    fn the_acceptance_table_admits_the_vector_path() {
+        for_each_state(|state| {
+            let physics = Model::new(&state.params);
+            let w = RollWeights::build::<Model, AllRolling>(state, &physics, true);
+            assert_eq!(
+                w.has_lanes(),
+                Lanes::available(),
+                "{:?}",
+                state.params.neighbourhood
+            );
+        });
+    }
+
     #[test]
     fn weights_and_picks_are_the_same_bits_with_and_without_the_vector_path() {
         for_each_state(|state| {
