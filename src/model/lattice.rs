@@ -160,13 +160,15 @@ impl Lattice {
         self.moore_row(s).map(|n| (n != NO_SITE).then_some(n))
     }
 
-    /// A coordinate less than one side off the lattice (-L < v < 2L), back
+    /// A coordinate at most one side off the lattice (-L <= v < 2L), back
     /// on it: wrapped by one step on the torus, `None` past a wall. No
-    /// division, for paths that walk a few sites around a known one.
+    /// division, for paths that walk a few sites around a known one (the
+    /// kernel's reach of 3 around a site of a side-3 lattice, in tests,
+    /// reaches -L exactly).
     #[inline]
     pub fn fold(&self, v: i32) -> Option<i32> {
         let l = self.l as i32;
-        debug_assert!(-l < v && v < 2 * l, "coordinate {v} on a side of {l}");
+        debug_assert!(-l <= v && v < 2 * l, "coordinate {v} on a side of {l}");
         if (0..l).contains(&v) {
             Some(v)
         } else if self.boundary == Boundary::Periodic {
@@ -227,6 +229,20 @@ impl Lattice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fold_wraps_or_clips_every_coordinate_at_most_one_side_off() {
+        for l in [1usize, 3, 4, 7] {
+            let li = l as i32;
+            let torus = Lattice::new(l, Boundary::Periodic);
+            let walls = Lattice::new(l, Boundary::Walls);
+            for v in -li..2 * li {
+                assert_eq!(torus.fold(v), Some(v.rem_euclid(li)), "v = {v}, L = {l}");
+                let inside = (0..li).contains(&v);
+                assert_eq!(walls.fold(v), inside.then_some(v), "v = {v}, L = {l}");
+            }
+        }
+    }
 
     #[test]
     fn delta_is_the_minimal_image_of_the_plain_difference() {
