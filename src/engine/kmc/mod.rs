@@ -291,19 +291,29 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
             return None;
         }
         let u = rng.random::<f64>() * total;
-        let action = if u < a || (m <= 0.0 && w <= 0.0) {
+        // Whether the acting cluster rolled rejection-free before the
+        // event follows from the group it was picked from: the attempt
+        // group files exactly the clusters that do not (the others with
+        // weight 0, never picked), the movers and the weights only those
+        // that do. (Reading the flag per cluster cost a cache miss per
+        // event on a large lattice.)
+        let (action, was_weighted) = if u < a || (m <= 0.0 && w <= 0.0) {
             let id = self.attempts.pick_at(u, rng)?;
             let decision = self.physics.decide_event(state.clusters.size(id), rng);
-            self.act(state, id, decision, rng)
+            (self.act(state, id, decision, rng), false)
         } else if u - a < m || w <= 0.0 {
             let id = self.movers.pick_at(u - a, rng)?;
-            self.act(state, id, Decision::Translate, rng)
+            (self.act(state, id, Decision::Translate, rng), true)
         } else {
             let (cell, target) = self.rolls.pick(state, u - a - m, rng)?;
             let id = state.clusters.cluster_of(cell);
-            perform_roll_to(state, &self.physics, id, cell, target)
+            (
+                perform_roll_to(state, &self.physics, id, cell, target),
+                true,
+            )
         };
-        self.after(state, &action);
+        debug_assert_eq!(was_weighted, self.weighted[action.cluster as usize]);
+        self.after(state, &action, was_weighted);
         Some(action)
     }
 
@@ -320,9 +330,10 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
     /// Brings the groups and the weights up to date after `action`: the
     /// sites of rejection-free cells, then every weight within reach + 1 of
     /// a site that changed, and every weight of a merged cluster.
-    fn after(&mut self, state: &State, action: &Action) {
+    /// `was_weighted`: whether the acting cluster rolled rejection-free
+    /// before it.
+    fn after(&mut self, state: &State, action: &Action, was_weighted: bool) {
         let merged = !action.merge.absorbed.is_empty();
-        let was_weighted = self.weighted[action.cluster as usize];
         if merged && self.count_merge(state, action) {
             self.settle(state, action);
             return;
