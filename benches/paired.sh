@@ -8,6 +8,13 @@
 # OLD_ARGS default to NEW_ARGS. Every run writes into a fresh temporary
 # folder passed as `--out`. Prints each round, then the median and the
 # quartiles of the ratio.
+#
+# With TOGETHER=1 the two runs of a round start at once, one per core (a
+# machine of two or more): a slow spell of the machine, which can last
+# seconds, then hits both alike. Both may resume from the same checkpoint
+# (their reads share its folder's lock). For runs bound by memory
+# latency the two share the caches and the memory bus; compare ratios
+# from one mode only.
 set -euo pipefail
 rounds=$1 new=$2 old=$3
 shift 3
@@ -30,8 +37,17 @@ one "$new" "${new_args[@]}" >/dev/null
 one "$old" "${old_args[@]}" >/dev/null
 ratios=()
 for r in $(seq "$rounds"); do
-    a=$(one "$new" "${new_args[@]}")
-    b=$(one "$old" "${old_args[@]}")
+    if [ "${TOGETHER:-0}" = 1 ]; then
+        times=$(mktemp)
+        one "$new" "${new_args[@]}" > "$times.new" &
+        one "$old" "${old_args[@]}" > "$times.old" &
+        wait
+        a=$(cat "$times.new") b=$(cat "$times.old")
+        rm -f "$times" "$times.new" "$times.old"
+    else
+        a=$(one "$new" "${new_args[@]}")
+        b=$(one "$old" "${old_args[@]}")
+    fi
     ratio=$(echo "$b / $a" | bc -l)
     printf 'round %d: new %.1f ms, old %.1f ms, old/new %.2f\n' "$r" "$(echo "$a * 1000" | bc -l)" "$(echo "$b * 1000" | bc -l)" "$ratio"
     ratios+=("$ratio")

@@ -7,11 +7,14 @@
 mod common;
 use cellagg::engine::{EngineKind, Simulation};
 use cellagg::io::checkpoint::{self, Checkpoint};
+use cellagg::io::lock::FolderLock;
 use cellagg::model::params::{Boundary, Order, Params};
 use cellagg::observe::schedule::SampleSpec;
 use cellagg::run::driver::{self, RunEnd, RunOptions};
 use cellagg::run::observers::Timeseries;
-use cellagg::run::session::{Records, Resume, RunInfo, Session, SessionOptions, write_run_info};
+use cellagg::run::session::{
+    Records, Resume, RunInfo, Session, SessionError, SessionOptions, write_run_info,
+};
 use common::Scratch;
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -87,6 +90,22 @@ fn full_run_checked(
 /// What `cellagg resume CKPT --out out [--t-max t_max]` does, minus the CLI
 /// (the same session code); returns the simulation at its end.
 fn resume(ckpt: &Path, out: &Path, t_max: Option<u64>) -> Simulation {
+    let (mut sim, session) = start_resume(ckpt, out, t_max);
+    let mut session = session.unwrap();
+    assert!(session.warnings().is_empty(), "{:?}", session.warnings());
+    let end = session.run(&mut sim, &SessionOptions::default()).unwrap();
+    assert_eq!(end, RunEnd::Finished);
+    session.finish(&sim, end).unwrap();
+    sim
+}
+
+/// The simulation restored from `ckpt` and the session of its resume into
+/// `out`, not yet run.
+fn start_resume(
+    ckpt: &Path,
+    out: &Path,
+    t_max: Option<u64>,
+) -> (Simulation, Result<Session, SessionError>) {
     let ck = Checkpoint::read(ckpt).unwrap();
     let mut sim = ck.restore().unwrap();
     if let Some(t) = t_max {
@@ -101,12 +120,8 @@ fn resume(ckpt: &Path, out: &Path, t_max: Option<u64>) -> Simulation {
         replace: false,
         notes: Vec::new(),
     };
-    let mut session = Session::resume(out, &mut sim, how).unwrap();
-    assert!(session.warnings().is_empty(), "{:?}", session.warnings());
-    let end = session.run(&mut sim, &SessionOptions::default()).unwrap();
-    assert_eq!(end, RunEnd::Finished);
-    session.finish(&sim, end).unwrap();
-    sim
+    let session = Session::resume(out, &mut sim, how);
+    (sim, session)
 }
 
 /// The final checkpoint's content, without the run settings.
@@ -353,4 +368,31 @@ fn a_run_of_an_earlier_build_resumes_in_its_folder() {
         read(&fresh.join("timeseries.csv"))
     );
     assert_eq!(read(&dir.join("sizes.csv")), read(&fresh.join("sizes.csv")));
+}
+
+#[test]
+fn resumes_read_one_checkpoint_together_but_not_while_it_is_written() {
+    let dir = scratch("shared-reading");
+    let (kind, params) = cases().remove(0);
+    let from = dir.join("from");
+    full_run(&from, kind, &params, SampleSpec::Lin(10), None);
+    let ckpt = checkpoint::final_path(&from);
+    // Another resume reading the folder (its shared lock, held here) does
+    // not stop this one, which reads it too.
+    let reader = FolderLock::acquire_shared(&from).unwrap();
+    let (_, both) = start_resume(&ckpt, &dir.join("a"), Some(150));
+    both.unwrap();
+    drop(reader);
+    // A process writing the folder does.
+    let writer = FolderLock::acquire(&from).unwrap();
+    let (_, refused) = start_resume(&ckpt, &dir.join("b"), Some(150));
+    let e = refused.expect_err("refused while the folder is written");
+    assert!(
+        e.to_string()
+            .contains("is being written by another cellagg process"),
+        "{e}"
+    );
+    drop(writer);
+    let (_, after) = start_resume(&ckpt, &dir.join("c"), Some(150));
+    after.unwrap();
 }

@@ -398,13 +398,16 @@ impl Session {
         let from_dir = folder_of(how.from);
         let dir_lock = lock(dir)?;
         let in_place = same_folder(dir, from_dir);
-        // Held while the rows are read: no run may be writing them.
+        // Held while the rows are read: no run may be writing them (other
+        // resumes may read them at the same time).
         let _from_lock = if in_place {
             None
         } else {
-            match FolderLock::acquire(from_dir) {
+            match FolderLock::acquire_shared(from_dir) {
                 Ok(l) => Some(l),
-                Err(e @ LockError::Busy { .. }) => return Err(e.into()),
+                Err(e @ (LockError::Busy { .. } | LockError::Writing { .. })) => {
+                    return Err(e.into());
+                }
                 // A folder we may only read: nobody writes it either.
                 Err(LockError::Io { .. }) => None,
             }

@@ -368,7 +368,7 @@ fn run_task(
     std::fs::create_dir_all(&folder).map_err(at(&folder))?;
     let lock = match FolderLock::acquire(&folder) {
         Ok(lock) => lock,
-        Err(LockError::Busy { .. }) => return Ok(TaskOutcome::Busy),
+        Err(LockError::Busy { .. } | LockError::Writing { .. }) => return Ok(TaskOutcome::Busy),
         Err(LockError::Io { path, source }) => return Err(ScanError::Io { path, source }),
     };
     let started_unix = unix_now();
