@@ -405,11 +405,10 @@ impl Session {
         } else {
             match FolderLock::acquire_shared(from_dir) {
                 Ok(l) => Some(l),
-                Err(e @ (LockError::Busy { .. } | LockError::Writing { .. })) => {
-                    return Err(e.into());
-                }
                 // A folder we may only read: nobody writes it either.
                 Err(LockError::Io { .. }) => None,
+                // A run writes it.
+                Err(e) => return Err(e.into()),
             }
         };
         if in_place && how.replace {

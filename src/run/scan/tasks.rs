@@ -368,8 +368,9 @@ fn run_task(
     std::fs::create_dir_all(&folder).map_err(at(&folder))?;
     let lock = match FolderLock::acquire(&folder) {
         Ok(lock) => lock,
-        Err(LockError::Busy { .. } | LockError::Writing { .. }) => return Ok(TaskOutcome::Busy),
         Err(LockError::Io { path, source }) => return Err(ScanError::Io { path, source }),
+        // Another process holds the task's folder.
+        Err(_) => return Ok(TaskOutcome::Busy),
     };
     let started_unix = unix_now();
     let started = Instant::now();
