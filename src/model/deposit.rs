@@ -1,7 +1,7 @@
 //! Initial placement of the cells (docs/model.md M2).
 //!
 //! `uniform`: n0 distinct sites uniformly at random (a partial Fisher-Yates
-//! shuffle, O(L^2) memory, O(n0) draws). `non-touching`: sequential random
+//! shuffle: O(n0) draws, O(n0) words and one bit per site of memory). `non-touching`: sequential random
 //! placement that rejects sites touching an already placed cell; it draws
 //! from the shrinking list of still-allowed sites, so it never loops, and it
 //! fails with [`DepositError::NoRoom`] when the allowed sites run out.
@@ -38,27 +38,7 @@ pub fn deposit<R: Rng + ?Sized>(
 ) -> Result<Vec<u32>, DepositError> {
     let sites = lattice.sites();
     match mode {
-        Deposition::Uniform => {
-            // The first n0 steps of a Fisher-Yates shuffle of 0..sites, with
-            // the permutation kept sparse: `moved[j]` is the entry at
-            // position j where it differs from j. Memory O(n0), not O(L^2);
-            // the same draws and sites as a shuffle of the full array.
-            // At most n0 entries: one per step, each removed when its
-            // position is reached.
-            let mut moved: FxHashMap<u32, u32> = FxHashMap::default();
-            moved.reserve(n0);
-            let mut placed = Vec::with_capacity(n0);
-            for i in 0..n0 as u32 {
-                let j = rng.random_range(i as usize..sites) as u32;
-                let at_j = moved.get(&j).copied().unwrap_or(j);
-                let at_i = moved.remove(&i).unwrap_or(i);
-                if j != i {
-                    moved.insert(j, at_i);
-                }
-                placed.push(at_j);
-            }
-            Ok(placed)
-        }
+        Deposition::Uniform => Ok(partial_shuffle(sites, n0, rng)),
         Deposition::NonTouching => {
             let mut pool: Vec<u32> = (0..sites as u32).collect();
             // pos[s]: index of s in pool[..live], or NO_SITE once excluded.
@@ -98,12 +78,82 @@ pub fn deposit<R: Rng + ?Sized>(
     }
 }
 
+/// The first `n0` entries of a Fisher-Yates shuffle of `0..sites` (step i
+/// swaps position i with a uniform j in `i..sites`), with the same draws and
+/// result as a shuffle of the whole array, in O(n0 + sites / 8) memory.
+///
+/// The draws do not depend on the permutation, so they are made first.
+/// Positions below `n0` live in a dense array. A position j >= n0 is never
+/// reached by a step, so its entry is read only when a later step draws j
+/// again: a position drawn once still holds j when drawn, and only the few
+/// drawn twice or more (about n0^2 / 2 sites of them) are remembered, in a
+/// small map. (A map of every displaced entry, as before, cost a fifth of an
+/// L = 8000 set-up in hashing and cache misses.)
+fn partial_shuffle<R: Rng + ?Sized>(sites: usize, n0: usize, rng: &mut R) -> Vec<u32> {
+    assert!(n0 <= sites && sites <= u32::MAX as usize + 1);
+    let mut placed: Vec<u32> = (0..n0).map(|i| rng.random_range(i..sites) as u32).collect();
+    let mut drawn = vec![0u64; sites.div_ceil(64)];
+    let mut again: FxHashMap<u32, u32> = FxHashMap::default();
+    for &j in &placed {
+        if (j as usize) < n0 {
+            continue;
+        }
+        let (word, bit) = (j as usize / 64, 1u64 << (j % 64));
+        if drawn[word] & bit != 0 {
+            again.insert(j, j);
+        }
+        drawn[word] |= bit;
+    }
+    drop(drawn);
+    let mut low: Vec<u32> = (0..n0 as u32).collect();
+    for i in 0..n0 {
+        let j = placed[i] as usize;
+        let at_i = low[i];
+        placed[i] = if j < n0 {
+            std::mem::replace(&mut low[j], at_i)
+        } else {
+            match again.get_mut(&(j as u32)) {
+                Some(entry) => std::mem::replace(entry, at_i),
+                None => j as u32,
+            }
+        };
+    }
+    placed
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::params::Boundary;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// The sparse shuffle against a shuffle of the whole array with the same
+    /// draws: sizes from one cell to the full lattice, with many positions
+    /// drawn two and three times.
+    #[test]
+    fn partial_shuffle_is_the_head_of_a_full_shuffle() {
+        for (sites, n0, seed) in [
+            (1, 1, 1),
+            (10, 1, 2),
+            (10, 10, 3),
+            (100, 37, 4),
+            (100, 99, 5),
+            (1000, 900, 6),
+            (4096, 64, 7),
+            (65, 64, 8),
+        ] {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let fast = partial_shuffle(sites, n0, &mut rng);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut full: Vec<u32> = (0..sites as u32).collect();
+            for i in 0..n0 {
+                let j = rng.random_range(i..sites);
+                full.swap(i, j);
+            }
+            assert_eq!(fast, full[..n0], "sites {sites}, n0 {n0}");
+        }
+    }
 
     #[test]
     fn uniform_sites_are_distinct() {
