@@ -80,14 +80,15 @@ pub fn deposit<R: Rng + ?Sized>(
 
 /// The first `n0` entries of a Fisher-Yates shuffle of `0..sites` (step i
 /// swaps position i with a uniform j in `i..sites`), with the same draws and
-/// result as a shuffle of the whole array, in O(n0 + sites / 8) memory.
+/// result as a shuffle of the whole array, in two words per cell and one
+/// bit per site of memory.
 ///
 /// The draws do not depend on the permutation, so they are made first.
 /// Positions below `n0` live in a dense array. A position j >= n0 is never
-/// reached by a step, so its entry is read only when a later step draws j
-/// again: a position drawn once still holds j when drawn, and only the few
-/// drawn twice or more (about n0^2 / 2 sites of them) are remembered, in a
-/// small map. (A map of every displaced entry, as before, cost a fifth of an
+/// reached by a step, so it holds j when a step first draws it, and its
+/// entry is read again only if a later step draws j too: only the few
+/// positions drawn twice or more (about n0^2 / 2 sites of them) are
+/// remembered, in a small map. (A map of every displaced entry, as before, cost a fifth of an
 /// L = 8000 set-up in hashing and cache misses.)
 fn partial_shuffle<R: Rng + ?Sized>(sites: usize, n0: usize, rng: &mut R) -> Vec<u32> {
     assert!(n0 <= sites && sites <= u32::MAX as usize + 1);
