@@ -1,10 +1,11 @@
 //! Initial placement of the cells (docs/model.md M2).
 //!
 //! `uniform`: n0 distinct sites uniformly at random (a partial Fisher-Yates
-//! shuffle: O(n0) draws, O(n0) words and one bit per site of memory). `non-touching`: sequential random
-//! placement that rejects sites touching an already placed cell; it draws
-//! from the shrinking list of still-allowed sites, so it never loops, and it
-//! fails with [`DepositError::NoRoom`] when the allowed sites run out.
+//! shuffle: O(n0) draws, O(n0) words and one bit per site of memory).
+//! `non-touching`: sequential random placement that rejects sites touching
+//! an already placed cell; it draws from the shrinking list of still-allowed
+//! sites, so it never loops, and it fails with [`DepositError::NoRoom`] when
+//! the allowed sites run out.
 
 use super::lattice::{Lattice, NO_SITE};
 use super::params::Deposition;
@@ -88,8 +89,8 @@ pub fn deposit<R: Rng + ?Sized>(
 /// reached by a step, so it holds j when a step first draws it, and its
 /// entry is read again only if a later step draws j too: only the few
 /// positions drawn twice or more (about n0^2 / 2 sites of them) are
-/// remembered, in a small map. (A map of every displaced entry, as before, cost a fifth of an
-/// L = 8000 set-up in hashing and cache misses.)
+/// remembered, in a small map. (A map of every displaced entry, as before,
+/// cost a fifth of an L = 8000 set-up in hashing and cache misses.)
 fn partial_shuffle<R: Rng + ?Sized>(sites: usize, n0: usize, rng: &mut R) -> Vec<u32> {
     assert!(n0 <= sites && sites <= u32::MAX as usize + 1);
     let mut placed: Vec<u32> = (0..n0).map(|i| rng.random_range(i..sites) as u32).collect();
