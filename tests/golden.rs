@@ -17,9 +17,12 @@
 //! engine, written by it when it landed (the same law, other random
 //! numbers; the validation suite checks the law), and rewritten when the
 //! default started rolling every cluster by attempts until at most a quarter
-//! of the cells translate (`Settling`, same law again). With n_c = inf no
-//! cluster is immobile, so `kmc-walls-shells-ncinf` equals its attempts twin
-//! byte for byte.
+//! of the cells translate (`Settling`, same law again), and once more when
+//! the default started drawing its picks a few events ahead, to prefetch
+//! what they read (`engine::kmc::ahead`, same law again). So with n_c = inf,
+//! where no cluster is immobile, `kmc-walls-shells-ncinf` no longer equals
+//! its attempts twin byte for byte: only the numbers that pick the clusters
+//! differ.
 
 mod common;
 use common::Scratch;

@@ -18,7 +18,8 @@
 //! keep them across a checkpoint.
 
 use super::SimRng;
-use super::select::Selection;
+use super::select::{Hint, Selection, index_of, uniform_index};
+use crate::model::pages::prefetch;
 use crate::model::state::InvariantError;
 use rand::RngExt;
 use rustc_hash::FxHashMap;
@@ -65,6 +66,28 @@ pub struct SizeClasses {
     ids: usize,
     /// Sum over classes, in class order, of weight * members.
     total: f64,
+}
+
+impl SizeClasses {
+    /// The index of the class at cumulative weight `u` (0 <= u < total, in
+    /// class order; rounding past the end gives the last class), `None`
+    /// when nothing has positive weight.
+    #[inline]
+    fn class_at(&self, mut u: f64) -> Option<usize> {
+        if self.total <= 0.0 {
+            return None;
+        }
+        let mut chosen = None;
+        for (i, c) in self.classes.iter().enumerate() {
+            chosen = Some(i);
+            let w = c.weight * c.members.len() as f64;
+            if u < w {
+                break;
+            }
+            u -= w;
+        }
+        chosen
+    }
 }
 
 /// Why [`SizeClasses::from_parts`] refused saved classes.
@@ -262,21 +285,34 @@ impl Selection for SizeClasses {
         self.total
     }
 
-    fn pick_at(&self, mut u: f64, rng: &mut SimRng) -> Option<u32> {
-        if self.total <= 0.0 {
-            return None;
-        }
-        let mut chosen = None;
-        for c in &self.classes {
-            chosen = Some(c);
-            let w = c.weight * c.members.len() as f64;
-            if u < w {
-                break;
-            }
-            u -= w;
-        }
-        let members = &chosen?.members;
+    fn pick_at(&self, u: f64, rng: &mut SimRng) -> Option<u32> {
+        let members = &self.classes[self.class_at(u)?].members;
         members.get(rng.random_range(0..members.len())).copied()
+    }
+
+    fn pick_with(&self, u: f64, bits: u64, rng: &mut SimRng) -> Option<u32> {
+        let members = &self.classes[self.class_at(u)?].members;
+        members
+            .get(uniform_index(bits, members.len(), rng))
+            .copied()
+    }
+
+    #[inline]
+    fn hint(&self, u: f64, bits: u64) -> Option<Hint> {
+        let c = self.class_at(u)?;
+        let members = &self.classes[c].members;
+        let slot = index_of(bits, members.len());
+        prefetch(members.as_ptr().wrapping_add(slot));
+        Some(Hint {
+            group: c as u32,
+            slot: slot as u32,
+        })
+    }
+
+    #[inline]
+    fn hinted(&self, hint: Hint) -> Option<u32> {
+        let class = self.classes.get(hint.group as usize)?;
+        class.members.get(hint.slot as usize).copied()
     }
 
     fn key_of(&self, id: u32) -> Option<usize> {
@@ -333,7 +369,7 @@ impl Selection for SizeClasses {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
+    use rand::{Rng, SeedableRng};
 
     #[test]
     fn picks_follow_the_weights_and_parts_round_trip() {
@@ -351,6 +387,20 @@ mod tests {
             counts[s.pick(&mut rng).unwrap() as usize] += 1;
         }
         // Expected 10000, 30000, 30000: binomial sd <= 122, checked at 5 sd.
+        for (id, want) in [(0, 10_000.0), (1, 30_000.0), (2, 30_000.0)] {
+            assert!((counts[id] as f64 - want).abs() < 5.0 * 122.0, "{counts:?}");
+        }
+        assert_eq!(counts[3], 0);
+        // The same with the picks' numbers drawn ahead (`pick_with`), and
+        // the hint of each pick, made before it, names the same item.
+        let mut counts = [0usize; 6];
+        for _ in 0..n {
+            let (u, bits) = (rng.random::<f64>() * s.total(), rng.next_u64());
+            let hinted = s.hint(u, bits).and_then(|h| s.hinted(h));
+            let id = s.pick_with(u, bits, &mut rng).unwrap();
+            assert_eq!(hinted, Some(id));
+            counts[id as usize] += 1;
+        }
         for (id, want) in [(0, 10_000.0), (1, 30_000.0), (2, 30_000.0)] {
             assert!((counts[id] as f64 - want).abs() < 5.0 * 122.0, "{counts:?}");
         }

@@ -50,6 +50,7 @@
 //! Cost: O(n0) numbers in the payload (about 10-20 bytes per cell); reading
 //! and restoring is O(L^2 + n0).
 
+use crate::engine::kmc::ahead::Draw;
 use crate::engine::kmc::{EngineParts, Kmc, KmcAttempts, RestoreError};
 use crate::engine::sweep::Sweep;
 use crate::engine::{AnyEngine, Engine, EngineKind, SimRng, Simulation};
@@ -177,6 +178,12 @@ pub enum EngineCheckpoint {
         catalogue: Vec<(usize, Vec<u32>)>,
         /// Size classes of the rejection-free clusters that can translate.
         movers: Vec<(usize, Vec<u32>)>,
+        /// The picks drawn ahead, oldest first, each as the bits of its
+        /// `u` and its position bits (`engine::kmc::ahead`); absent before
+        /// the first event, and in the files of earlier builds, which drew
+        /// none.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        drawn: Vec<[u64; 2]>,
     },
     /// The event-driven engine rolling every cluster by attempts (version-1
     /// files call it `kmc`).
@@ -232,6 +239,7 @@ impl<'a> Checkpoint<ClustersView<'a>> {
                     next_event_bits: k.next_event().map(f64::to_bits),
                     catalogue: parts.attempts,
                     movers: parts.movers,
+                    drawn: parts.drawn.iter().map(|d| d.to_bits()).collect(),
                 }
             }
             AnyEngine::KmcAttempts(k) => EngineCheckpoint::KmcAttempts {
@@ -396,17 +404,22 @@ impl Checkpoint {
                 _ => Ok(next_event),
             }
         };
-        let catalogue_error = |e: RestoreError| bad(format!("rate catalogue: {e}"));
+        let catalogue_error = |e: RestoreError| match e {
+            RestoreError::Drawn(_) => bad(e.to_string()),
+            _ => bad(format!("rate catalogue: {e}")),
+        };
         let engine = match &self.engine {
             EngineCheckpoint::Sweep => AnyEngine::Sweep(Sweep::new(&state, time)),
             EngineCheckpoint::Kmc {
                 next_event_bits,
                 catalogue,
                 movers,
+                drawn,
             } => {
                 let parts = EngineParts {
                     attempts: catalogue.clone(),
                     movers: movers.clone(),
+                    drawn: drawn.iter().map(|&d| Draw::from_bits(d)).collect(),
                 };
                 let kmc = Kmc::restore(&state, time, pending(next_event_bits)?, parts)
                     .map_err(catalogue_error)?;
@@ -419,6 +432,7 @@ impl Checkpoint {
                 let parts = EngineParts {
                     attempts: catalogue.clone(),
                     movers: Vec::new(),
+                    drawn: Vec::new(),
                 };
                 let kmc = KmcAttempts::restore(&state, time, pending(next_event_bits)?, parts)
                     .map_err(catalogue_error)?;
@@ -736,6 +750,47 @@ mod tests {
         }
         let e = cat.restore().unwrap_err().to_string();
         assert!(e.contains("not filed"), "{e}");
+    }
+
+    /// A `kmc` checkpoint holds the picks drawn ahead; damaged ones are
+    /// refused, and a file without them (an earlier build's, which drew
+    /// none) is read and continues by drawing them then.
+    #[test]
+    fn the_picks_drawn_ahead_are_saved_and_checked() {
+        let sim = small(EngineKind::Kmc);
+        let ck = Checkpoint::capture(&sim, SampleSpec::Log(20), None);
+        let EngineCheckpoint::Kmc { drawn, .. } = &ck.engine else {
+            panic!("a kmc checkpoint");
+        };
+        assert_eq!(drawn.len(), crate::engine::kmc::ahead::AHEAD);
+        let edited = |edit: &dyn Fn(&mut Vec<[u64; 2]>)| {
+            let mut c = ck.clone();
+            if let EngineCheckpoint::Kmc { drawn, .. } = &mut c.engine {
+                edit(drawn);
+            }
+            c
+        };
+        let e = edited(&|d| d.truncate(2))
+            .restore()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("picks drawn ahead: 2 pending picks saved"),
+            "{e}"
+        );
+        let e = edited(&|d| d[1][0] = 2.0f64.to_bits())
+            .restore()
+            .unwrap_err();
+        assert!(e.to_string().contains("outside [0, 1)"), "{e}");
+        let none = edited(&|d| d.clear());
+        let text = String::from_utf8(none.encode()).unwrap();
+        assert!(!text.contains("drawn"), "an empty ring is not written");
+        let mut restored = Checkpoint::decode(text.as_bytes())
+            .unwrap()
+            .restore()
+            .unwrap();
+        restored.advance(30.0);
+        restored.state.check_clusters().unwrap();
     }
 
     #[test]

@@ -276,6 +276,52 @@ impl Clusters {
         self.members.get(id)
     }
 
+    /// Prefetch hints, for an engine that knows a few events ahead which
+    /// cluster or cell it will probably use (`engine::kmc::ahead`); any
+    /// argument is safe, a stale one only prefetches in vain. The member
+    /// record of cluster `id`.
+    #[inline]
+    pub fn hint_cluster(&self, id: u32) {
+        self.members.hint_span(id);
+    }
+
+    /// The arena position and size of cluster `id` (for
+    /// [`Clusters::hint_cells`]), its first `up_to` cells prefetched.
+    #[inline]
+    pub fn hint_members(&self, id: u32, up_to: usize) -> Option<(u32, u32)> {
+        self.members.hint_list(id, up_to)
+    }
+
+    /// The cells at arena positions `start..start + len` (from
+    /// [`Clusters::hint_members`]), their sites prefetched.
+    #[inline]
+    pub fn hint_cells(&self, start: u32, len: u32) -> &[u32] {
+        let cells = self.members.arena_from(start, len);
+        for &c in cells {
+            super::pages::prefetch(self.cell_site.as_ptr().wrapping_add(c as usize));
+        }
+        cells
+    }
+
+    /// Prefetches the site of `cell` (any id).
+    #[inline]
+    pub fn hint_cell(&self, cell: u32) {
+        super::pages::prefetch(self.cell_site.as_ptr().wrapping_add(cell as usize));
+    }
+
+    /// The site of `cell` (any id: `None` past the cells).
+    #[inline]
+    pub fn hint_site(&self, cell: u32) -> Option<u32> {
+        self.cell_site.get(cell as usize).copied()
+    }
+
+    /// Prefetches the occupancy of the sites `margin` around the box of
+    /// columns `x0..=x1` and rows `y0..=y1` (unwrapped at the edges: a hint).
+    #[inline]
+    pub fn hint_box(&self, side: usize, [x0, x1, y0, y1]: [i32; 4], margin: i32) {
+        super::pages::prefetch_box(&self.site_cell, side, [x0, x1, y0, y1], margin);
+    }
+
     /// Size of cluster `id`.
     #[inline]
     pub fn size(&self, id: u32) -> usize {

@@ -287,6 +287,13 @@ impl EnergyField {
         true
     }
 
+    /// Prefetches the keys `margin` around the box of columns `x0..=x1`
+    /// and rows `y0..=y1` (a hint: see `Clusters::hint_cluster`).
+    #[inline]
+    pub fn hint_box(&self, side: usize, [x0, x1, y0, y1]: [i32; 4], margin: i32) {
+        super::pages::prefetch_box(&self.keys, side, [x0, x1, y0, y1], margin);
+    }
+
     /// Energy E(x) of a cell at `s` (the cell itself not counted).
     #[inline]
     pub fn site_energy(&self, s: u32) -> f64 {

@@ -61,6 +61,35 @@ impl Lists {
         &self.arena[start as usize..(start + len) as usize]
     }
 
+    /// Prefetches the place of the list of `id` (any id: a hint).
+    #[inline]
+    pub fn hint_span(&self, id: u32) {
+        super::pages::prefetch(self.spans.as_ptr().wrapping_add(id as usize));
+    }
+
+    /// The arena position and length of the list of `id`, its first
+    /// `up_to` entries prefetched; `None` for an id past the lists.
+    #[inline]
+    pub fn hint_list(&self, id: u32, up_to: usize) -> Option<(u32, u32)> {
+        let span = *self.spans.get(id as usize)?;
+        let n = (span.len as usize).min(up_to);
+        if n > 0 {
+            let p = self.arena.as_ptr().wrapping_add(span.start as usize);
+            super::pages::prefetch(p);
+            super::pages::prefetch(p.wrapping_add(n - 1));
+        }
+        Some((span.start, span.len))
+    }
+
+    /// The arena's entries from position `start`, at most `len` of them
+    /// (fewer where the arena ends: positions from a stale hint are safe).
+    #[inline]
+    pub fn arena_from(&self, start: u32, len: u32) -> &[u32] {
+        let start = (start as usize).min(self.arena.len());
+        let end = (start + len as usize).min(self.arena.len());
+        &self.arena[start..end]
+    }
+
     /// Length of the list of `id`.
     #[inline]
     pub fn len(&self, id: u32) -> usize {

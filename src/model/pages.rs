@@ -287,6 +287,42 @@ unsafe fn remap(_: *mut u8, _: usize, _: usize) -> *mut u8 {
     unreachable!("blocks are mapped on Linux only")
 }
 
+/// Asks the processor to bring the cache line of `p` in (a hint: any
+/// address, valid or not, is harmless).
+#[inline(always)]
+pub fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing and cannot fault.
+    unsafe {
+        core::arch::x86_64::_mm_prefetch(p.cast::<i8>(), core::arch::x86_64::_MM_HINT_T0)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// Prefetches the entries of `v`, a lattice of side `side` in row order,
+/// within `margin` of the box of columns `x0..=x1` and rows `y0..=y1`
+/// (unwrapped coordinates; entries past the edges are not wrapped, and
+/// positions outside `v` are skipped: a hint). Each cache line once per
+/// row.
+#[inline]
+pub fn prefetch_box<T>(v: &[T], side: usize, [x0, x1, y0, y1]: [i32; 4], margin: i32) {
+    const LINE: usize = 64;
+    let (l, n) = (side as i64, v.len() as i64);
+    for y in y0 - margin..=y1 + margin {
+        let row = i64::from(y) * l;
+        let a = (row + i64::from(x0 - margin)).clamp(0, n - 1);
+        let b = (row + i64::from(x1 + margin)).clamp(0, n - 1);
+        let first = v.as_ptr().wrapping_add(a as usize) as usize;
+        let last = v.as_ptr().wrapping_add(b as usize) as usize;
+        let mut line = first & !(LINE - 1);
+        while line <= last {
+            prefetch(line as *const u8);
+            line += LINE;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

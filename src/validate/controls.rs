@@ -104,23 +104,12 @@ impl Clock for FixedWaitingTime {
 #[derive(Clone, Debug)]
 pub struct SizeBiasedPick(SizeClasses);
 
-impl Selection for SizeBiasedPick {
-    fn with_capacity(ids: usize, keys: usize) -> Self {
-        SizeBiasedPick(SizeClasses::with_capacity(ids, keys))
-    }
-
-    fn update(&mut self, id: u32, key: usize, weight: f64) {
-        self.0.update(id, key, weight);
-    }
-
-    fn total(&self) -> f64 {
-        self.0.total()
-    }
-
-    /// `u` is a position in the unbiased total; it is mapped onto the
-    /// biased weights, so the control is picked among the other groups of an
-    /// engine as often as the model's selection, but biased inside.
-    fn pick_at(&self, u: f64, rng: &mut SimRng) -> Option<u32> {
+impl SizeBiasedPick {
+    /// The members of the class at `u`, a position in the unbiased total
+    /// mapped onto the biased weights (so the control is picked among the
+    /// other groups of an engine as often as the model's selection, but
+    /// biased inside).
+    fn members_at(&self, u: f64) -> Option<&[u32]> {
         let biased = |c: &crate::engine::catalogue::Class| {
             c.weight() * c.members().len() as f64 * c.key() as f64
         };
@@ -138,8 +127,32 @@ impl Selection for SizeBiasedPick {
             }
             u -= w;
         }
-        let members = chosen?.members();
+        Some(chosen?.members())
+    }
+}
+
+impl Selection for SizeBiasedPick {
+    fn with_capacity(ids: usize, keys: usize) -> Self {
+        SizeBiasedPick(SizeClasses::with_capacity(ids, keys))
+    }
+
+    fn update(&mut self, id: u32, key: usize, weight: f64) {
+        self.0.update(id, key, weight);
+    }
+
+    fn total(&self) -> f64 {
+        self.0.total()
+    }
+
+    fn pick_at(&self, u: f64, rng: &mut SimRng) -> Option<u32> {
+        let members = self.members_at(u)?;
         members.get(rng.random_range(0..members.len())).copied()
+    }
+
+    fn pick_with(&self, u: f64, bits: u64, rng: &mut SimRng) -> Option<u32> {
+        let members = self.members_at(u)?;
+        let i = crate::engine::select::uniform_index(bits, members.len(), rng);
+        members.get(i).copied()
     }
 
     fn key_of(&self, id: u32) -> Option<usize> {

@@ -34,6 +34,7 @@
 //! change updates the weights within reach + 1 of each site that changed
 //! ([`weights`]), a merge the weights of the merged cluster.
 
+pub mod ahead;
 mod lanes;
 pub mod weights;
 
@@ -44,6 +45,7 @@ use super::{Engine, OnAction, Reached, SimRng};
 use crate::model::rates::Decision;
 use crate::model::rules::{Action, Model, Outcome, Physics, perform, perform_roll_to};
 use crate::model::state::{InvariantError, State};
+use ahead::{Ahead, Draw, Look};
 use rand::RngExt;
 use std::ops::ControlFlow;
 use weights::RollWeights;
@@ -73,6 +75,8 @@ pub struct EventEngine<P, S, C, R> {
     next_event: Option<f64>,
     /// Scratch: the cells of a translating cluster.
     moved: Vec<u32>,
+    /// The picks drawn ahead ([`Rolling::DRAWS_AHEAD`]).
+    ahead: Ahead,
 }
 
 /// The default engine: rejection-free rolling for clusters that cannot
@@ -91,6 +95,9 @@ pub enum RestoreError {
     /// The saved classes do not describe the state.
     #[error("{0}")]
     State(String),
+    /// The saved picks drawn ahead are not a valid ring ([`ahead`]).
+    #[error("picks drawn ahead: {0}")]
+    Drawn(String),
 }
 
 /// The saved part of an event engine: the orders of its two cluster
@@ -102,6 +109,9 @@ pub struct EngineParts {
     pub attempts: Vec<(usize, Vec<u32>)>,
     /// Size classes of the rejection-free clusters that can translate.
     pub movers: Vec<(usize, Vec<u32>)>,
+    /// The picks drawn ahead, oldest first ([`ahead`]): none before the
+    /// first event, or [`ahead::AHEAD`].
+    pub drawn: Vec<Draw>,
 }
 
 impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
@@ -130,6 +140,12 @@ impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
         kmc.attempts = attempts;
         kmc.movers = movers;
         kmc.next_event = next_event;
+        if !R::DRAWS_AHEAD && !parts.drawn.is_empty() {
+            return Err(RestoreError::Drawn(
+                "saved for an engine that draws none".to_string(),
+            ));
+        }
+        kmc.ahead = Ahead::from_draws(&parts.drawn).map_err(RestoreError::Drawn)?;
         kmc.check_filing(state)
             .map_err(|e| RestoreError::State(e.0))?;
         Ok(kmc)
@@ -140,6 +156,7 @@ impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
         EngineParts {
             attempts: self.attempts.to_parts(),
             movers: self.movers.to_parts(),
+            drawn: self.ahead.draws(),
         }
     }
 }
@@ -171,6 +188,7 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
             time,
             next_event: None,
             moved: Vec::new(),
+            ahead: Ahead::default(),
         };
         for &id in c.alive() {
             kmc.file(state, id);
@@ -290,7 +308,21 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         if total.is_nan() || total <= 0.0 {
             return None;
         }
-        let u = rng.random::<f64>() * total;
+        let (u, bits) = if R::DRAWS_AHEAD {
+            let look = Look {
+                attempts: &self.attempts,
+                movers: &self.movers,
+                rolls: &self.rolls,
+                state,
+                a,
+                m,
+                total,
+            };
+            let d = self.ahead.take(rng, &look);
+            (d.u * total, Some(d.bits))
+        } else {
+            (rng.random::<f64>() * total, None)
+        };
         // Whether the acting cluster rolled rejection-free before the
         // event follows from the group it was picked from: the attempt
         // group files exactly the clusters that do not (the others with
@@ -298,11 +330,11 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
         // that do. (Reading the flag per cluster cost a cache miss per
         // event on a large lattice.)
         let (action, was_weighted) = if u < a || (m <= 0.0 && w <= 0.0) {
-            let id = self.attempts.pick_at(u, rng)?;
+            let id = pick_in(&self.attempts, u, bits, rng)?;
             let decision = self.physics.decide_event(state.clusters.size(id), rng);
             (self.act(state, id, decision, rng), false)
         } else if u - a < m || w <= 0.0 {
-            let id = self.movers.pick_at(u - a, rng)?;
+            let id = pick_in(&self.movers, u - a, bits, rng)?;
             (self.act(state, id, Decision::Translate, rng), true)
         } else {
             let (cell, target) = self.rolls.pick(state, u - a - m, rng)?;
@@ -385,6 +417,21 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
                 .refile_cluster(state, survivor, self.weighted[survivor as usize]);
         }
         self.rolls.flush::<P, R>(state, &self.physics);
+    }
+}
+
+/// The item of `selection` at `u`: by the position bits drawn ahead, when
+/// there are some, else by a draw from `rng` now.
+#[inline]
+fn pick_in<S: Selection>(
+    selection: &S,
+    u: f64,
+    bits: Option<u64>,
+    rng: &mut SimRng,
+) -> Option<u32> {
+    match bits {
+        Some(bits) => selection.pick_with(u, bits, rng),
+        None => selection.pick_at(u, rng),
     }
 }
 
@@ -609,6 +656,51 @@ mod tests {
         assert_eq!(with.1, without.1);
     }
 
+    /// Hints only prefetch (`ahead`): an engine without them takes the same
+    /// actions, event by event, to the same state, with the default policy
+    /// (attempts until it settles, which it does on the way) and with every
+    /// immobile cluster rolling rejection-free from the start (the hints of
+    /// the rolls' group).
+    #[test]
+    fn hints_change_no_action() {
+        fn run<R: Rolling>(params: &Params, hints: bool) -> (Vec<String>, Vec<u32>, usize) {
+            let mut state =
+                State::new(params, &mut SimRng::seed_from_u64(5)).expect("a valid state");
+            let mut kmc = EventEngine::<Model, SizeClasses, Poisson, R>::new(&state, 0.0);
+            if !hints {
+                kmc.ahead = kmc.ahead.clone().without_hints();
+            }
+            let mut rng = SimRng::seed_from_u64(6);
+            let actions: Vec<String> = (0..20_000)
+                .map_while(|_| kmc.step(&mut state, &mut rng).map(|a| format!("{a:?}")))
+                .collect();
+            kmc.check_invariants(&state).expect("invariants hold");
+            let sites = state.clusters.occupied_sites().collect();
+            (actions, sites, kmc.weighted_count)
+        }
+        let params = Params {
+            l: 40,
+            n0: 320,
+            ..Params::default()
+        };
+        let (with, without) = (
+            run::<Settling>(&params, true),
+            run::<Settling>(&params, false),
+        );
+        assert!(with == without, "the default engine's runs differ");
+        assert!(with.2 > 0, "the default engine never settled");
+        let params = Params {
+            n_c: crate::model::params::CriticalSize::Finite(3),
+            ..params
+        };
+        let (with, without) = (
+            run::<Immobile>(&params, true),
+            run::<Immobile>(&params, false),
+        );
+        assert!(with == without, "the rejection-free runs differ");
+        assert!(with.2 > 0, "no cluster rolled rejection-free");
+    }
+
     /// Saved parts in which a cluster that cannot translate rolls
     /// rejection-free while most cells still translate (a checkpoint of the
     /// engine before [`Settling`], which settled from the start) restore as
@@ -658,7 +750,9 @@ mod tests {
         };
         let (mut before, mut after) = (0, 0);
         for step in 0..40_000 {
-            if step % 400 == 0 {
+            // A prime period: the ring of picks drawn ahead is met at every
+            // position of its head.
+            if step % 397 == 0 {
                 let restored = Kmc::restore(&state, 0.0, None, kmc.to_parts()).expect("restores");
                 assert_eq!(restored.settled(), kmc.settled(), "step {step}");
                 let (a, b) = (

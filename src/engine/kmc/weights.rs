@@ -69,6 +69,12 @@ pub trait Rolling: Clone + Copy + std::fmt::Debug + Default + Send + Sync {
     /// is [settled](Rolling::settled).
     fn weighted<P: Physics>(physics: &P, n: usize) -> bool;
 
+    /// Whether the engine draws its picks [`super::ahead::AHEAD`] events
+    /// ahead, to prefetch what they read (`super::ahead`: the same law,
+    /// other trajectories). [`Attempts`] does not: it keeps the random
+    /// numbers of the engine before M8.1, which golden files pin.
+    const DRAWS_AHEAD: bool = true;
+
     /// Whether [`Rolling::weighted`] applies yet, when `mobile` of the
     /// `cells` cells are in clusters that can translate; before, every
     /// cluster rolls by attempts. `mobile` never grows (clusters only grow,
@@ -87,6 +93,8 @@ pub trait Rolling: Clone + Copy + std::fmt::Debug + Default + Send + Sync {
 pub struct Attempts;
 
 impl Rolling for Attempts {
+    const DRAWS_AHEAD: bool = false;
+
     #[inline]
     fn weighted<P: Physics>(_: &P, _: usize) -> bool {
         false
@@ -545,6 +553,13 @@ impl RollWeights {
         self.lanes
             .as_ref()?
             .ring(state, &self.table.values, a, x, y)
+    }
+
+    /// The cell that [`RollWeights::pick`] would choose at `u` now (a hint
+    /// for a pick a few events later: `super::ahead`).
+    #[inline]
+    pub fn hint(&self, u: f64) -> Option<u32> {
+        self.tree.find(u).map(|c| c as u32)
     }
 
     /// Picks a rolling move at cumulative weight `u` (0 <= u < total): the
