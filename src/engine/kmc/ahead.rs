@@ -28,7 +28,8 @@
 //! first: a checkpoint saves them and a restored engine continues with the
 //! same picks ([`Ahead::draws`], [`Ahead::from_draws`]). Hints are not
 //! state: a restored ring starts with none, and an engine without hints
-//! ([`Ahead::without_hints`], tests) takes the same actions.
+//! takes the same actions (a test). Small lattices get none
+//! ([`HINTED_SITES`]).
 //!
 //! Costs: two numbers drawn and one link loaded per ticket per event;
 //! the hints follow the selection as it is when they are made, so a
@@ -43,6 +44,15 @@ use rand::{Rng, RngExt};
 /// How many events ahead a pick is drawn: one stage of [`Stage`] per event
 /// from the slot to the lattice around the cells, then the event.
 pub const AHEAD: usize = 5;
+
+/// Lattices of this many sites or more (L = 1000 and up) get hints. On a
+/// smaller one the data of an event mostly sits in the caches already and
+/// the hints only cost instructions: measured on the early phase at
+/// density 0.05, they cost 20 to 40% at L = 400 and 700, break even at
+/// L = 1000 (and gain 10 to 20% there when two runs share the machine),
+/// and gain 40 to 55% at L = 2000 and 4000; in the long compaction of the
+/// default run (L = 200) they would cost 15%.
+pub const HINTED_SITES: usize = 1_000_000;
 
 /// At most this many cells of a cluster are prefetched.
 const CELLS: u32 = 16;
@@ -145,10 +155,20 @@ impl Default for Ahead {
 }
 
 impl Ahead {
+    /// An empty ring for a lattice of `sites` sites: with hints where the
+    /// lattice is too large for the caches ([`HINTED_SITES`]).
+    pub fn for_lattice(sites: usize) -> Ahead {
+        Ahead {
+            hints: sites >= HINTED_SITES,
+            ..Ahead::default()
+        }
+    }
+
     /// A ring holding the saved `draws`, oldest first: none (nothing drawn
-    /// yet) or [`AHEAD`] of them; the hints start anew.
-    pub fn from_draws(draws: &[Draw]) -> Result<Ahead, String> {
-        let mut ahead = Ahead::default();
+    /// yet) or [`AHEAD`] of them, for a lattice of `sites` sites; the
+    /// hints start anew.
+    pub fn from_draws(draws: &[Draw], sites: usize) -> Result<Ahead, String> {
+        let mut ahead = Ahead::for_lattice(sites);
         match draws.len() {
             0 => {}
             AHEAD => {
@@ -176,10 +196,10 @@ impl Ahead {
             .collect()
     }
 
-    /// The same ring without hints: the same picks, nothing prefetched.
+    /// The same ring with hints or without (the same picks either way).
     #[cfg(test)]
-    pub fn without_hints(mut self) -> Ahead {
-        self.hints = false;
+    pub fn with_hints(mut self, on: bool) -> Ahead {
+        self.hints = on;
         self.ring.iter_mut().for_each(|e| e.1 = Stage::Done);
         self
     }
@@ -317,20 +337,20 @@ mod tests {
                 bits: k as u64,
             })
             .collect();
-        let ring = Ahead::from_draws(&draws).expect("a full ring");
+        let ring = Ahead::from_draws(&draws, 1).expect("a full ring");
         assert_eq!(ring.draws(), draws);
         assert!(
-            Ahead::from_draws(&[])
+            Ahead::from_draws(&[], 1)
                 .expect("an empty ring")
                 .draws()
                 .is_empty()
         );
-        let e = Ahead::from_draws(&draws[..3]).unwrap_err();
+        let e = Ahead::from_draws(&draws[..3], 1).unwrap_err();
         assert!(e.contains("3 pending picks"), "{e}");
         for bad in [1.0, -0.5, f64::NAN] {
             let mut d = draws.clone();
             d[2].u = bad;
-            let e = Ahead::from_draws(&d).unwrap_err();
+            let e = Ahead::from_draws(&d, 1).unwrap_err();
             assert!(e.contains("outside [0, 1)"), "{e}");
         }
         let [u, bits] = draws[3].to_bits();

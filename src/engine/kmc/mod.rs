@@ -145,7 +145,8 @@ impl<R: Rolling> EventEngine<Model, SizeClasses, Poisson, R> {
                 "saved for an engine that draws none".to_string(),
             ));
         }
-        kmc.ahead = Ahead::from_draws(&parts.drawn).map_err(RestoreError::Drawn)?;
+        kmc.ahead =
+            Ahead::from_draws(&parts.drawn, state.lattice.sites()).map_err(RestoreError::Drawn)?;
         kmc.check_filing(state)
             .map_err(|e| RestoreError::State(e.0))?;
         Ok(kmc)
@@ -188,7 +189,7 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
             time,
             next_event: None,
             moved: Vec::new(),
-            ahead: Ahead::default(),
+            ahead: Ahead::for_lattice(state.lattice.sites()),
         };
         for &id in c.alive() {
             kmc.file(state, id);
@@ -657,19 +658,18 @@ mod tests {
     }
 
     /// Hints only prefetch (`ahead`): an engine without them takes the same
-    /// actions, event by event, to the same state, with the default policy
-    /// (attempts until it settles, which it does on the way) and with every
-    /// immobile cluster rolling rejection-free from the start (the hints of
-    /// the rolls' group).
+    /// actions as one with them (forced on: the lattice is below
+    /// [`ahead::HINTED_SITES`]), event by event, to the same state, with
+    /// the default policy (attempts until it settles, which it does on the
+    /// way) and with every immobile cluster rolling rejection-free from the
+    /// start (the hints of the rolls' group).
     #[test]
     fn hints_change_no_action() {
         fn run<R: Rolling>(params: &Params, hints: bool) -> (Vec<String>, Vec<u32>, usize) {
             let mut state =
                 State::new(params, &mut SimRng::seed_from_u64(5)).expect("a valid state");
             let mut kmc = EventEngine::<Model, SizeClasses, Poisson, R>::new(&state, 0.0);
-            if !hints {
-                kmc.ahead = kmc.ahead.clone().without_hints();
-            }
+            kmc.ahead = kmc.ahead.clone().with_hints(hints);
             let mut rng = SimRng::seed_from_u64(6);
             let actions: Vec<String> = (0..20_000)
                 .map_while(|_| kmc.step(&mut state, &mut rng).map(|a| format!("{a:?}")))
