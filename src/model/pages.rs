@@ -27,6 +27,10 @@
 //!   (the peak resident set stays what it was: see the README's
 //!   benchmarks). A block that grows moves its pages to a fresh aligned
 //!   range (`mremap`), as `malloc` does, without a copy.
+//!
+//! Huge pages shorten a read that misses the caches; [`prefetch`] and
+//! [`prefetch_box`] start such reads early, for an engine that knows a few
+//! events ahead where it will read (`engine::kmc::ahead`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
