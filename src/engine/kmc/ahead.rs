@@ -47,11 +47,12 @@ pub const AHEAD: usize = 5;
 
 /// Lattices of this many sites or more (L = 1000 and up) get hints. On a
 /// smaller one the data of an event mostly sits in the caches already and
-/// the hints only cost instructions: measured on the early phase at
-/// density 0.05, they cost 20 to 40% at L = 400 and 700, break even at
-/// L = 1000 (and gain 10 to 20% there when two runs share the machine),
-/// and gain 40 to 55% at L = 2000 and 4000; in the long compaction of the
-/// default run (L = 200) they would cost 15%.
+/// the hints only cost instructions. Measured in the early phase at
+/// density 0.05 (the same binary and trajectory, hints on and off): 20
+/// to 40% more time with them at L = 400 and 700, even at L = 1000 run
+/// alone (10 to 20% less when two runs share the machine), 35 to 40% less
+/// at L = 2000 and 4000; in the long compaction of the default run (L =
+/// 200) they would take 18% more.
 pub const HINTED_SITES: usize = 1_000_000;
 
 /// At most this many cells of a cluster are prefetched.
@@ -206,28 +207,38 @@ impl Ahead {
 
     /// The oldest pending draw, for the event about to happen; a new one
     /// from `rng` takes its place, and every pending hint moves one stage.
+    #[inline]
     pub fn take<S: Selection>(&mut self, rng: &mut SimRng, look: &Look<'_, S>) -> Draw {
         if !self.full {
-            for k in 0..AHEAD {
-                let d = Draw::from(rng);
-                self.ring[k] = (d, self.first_stage(d, look));
-            }
-            self.head = 0;
-            self.full = true;
+            self.fill(rng, look);
         }
         let taken = self.ring[self.head].0;
         let fresh = Draw::from(rng);
-        self.ring[self.head] = (fresh, self.first_stage(fresh, look));
-        self.head = (self.head + 1) % AHEAD;
         if self.hints {
+            self.ring[self.head] = (fresh, self.first_stage(fresh, look));
+            self.head = (self.head + 1) % AHEAD;
             // The newest entry (just written, behind the new head) is
             // already at its first stage.
             for k in 0..AHEAD - 1 {
                 let i = (self.head + k) % AHEAD;
                 self.ring[i].1 = next_stage(self.ring[i].1, look);
             }
+        } else {
+            self.ring[self.head].0 = fresh;
+            self.head = (self.head + 1) % AHEAD;
         }
         taken
+    }
+
+    /// Draws the ring's first [`AHEAD`] picks.
+    #[cold]
+    fn fill<S: Selection>(&mut self, rng: &mut SimRng, look: &Look<'_, S>) {
+        for k in 0..AHEAD {
+            let d = Draw::from(rng);
+            self.ring[k] = (d, self.first_stage(d, look));
+        }
+        self.head = 0;
+        self.full = true;
     }
 
     /// Where draw `d` would pick now, its first link prefetched.
