@@ -313,6 +313,9 @@ pub fn prefetch<T>(p: *const T) {
 pub fn prefetch_box<T>(v: &[T], side: usize, [x0, x1, y0, y1]: [i32; 4], margin: i32) {
     const LINE: usize = 64;
     let (l, n) = (side as i64, v.len() as i64);
+    if n == 0 {
+        return;
+    }
     for y in y0 - margin..=y1 + margin {
         let row = i64::from(y) * l;
         let a = (row + i64::from(x0 - margin)).clamp(0, n - 1);
@@ -330,6 +333,25 @@ pub fn prefetch_box<T>(v: &[T], side: usize, [x0, x1, y0, y1]: [i32; 4], margin:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A prefetch hint is safe at any coordinates: boxes past every edge,
+    /// margins wider than the lattice, an empty array (nothing to check
+    /// but that none of them panics).
+    #[test]
+    fn prefetch_hints_are_safe_anywhere() {
+        let v = vec![0u16; 25];
+        for (x0, x1, y0, y1) in [
+            (0, 0, 0, 0),
+            (-9, -7, 2, 3),
+            (4, 30, -40, 60),
+            (i16::MIN.into(), 0, 0, i16::MAX.into()),
+        ] {
+            prefetch_box(&v, 5, [x0, x1, y0, y1], 4);
+            prefetch_box(&v, 5, [x0, x1, y0, y1], 9);
+        }
+        prefetch_box::<u32>(&[], 5, [0, 4, 0, 4], 1);
+        prefetch(std::ptr::null::<u8>());
+    }
 
     #[test]
     fn filled_is_a_plain_vector() {
