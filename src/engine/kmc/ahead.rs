@@ -52,7 +52,7 @@ pub const AHEAD: usize = 5;
 /// to 40% more time with them at L = 400 and 700, even at L = 1000 run
 /// alone (10 to 20% less when two runs share the machine), 35 to 40% less
 /// at L = 2000 and 4000; in the long compaction of the default run (L =
-/// 200) they would take 18% more.
+/// 200) they would take about 14% more.
 pub const HINTED_SITES: usize = 1_000_000;
 
 /// At most this many cells of a cluster are prefetched.
