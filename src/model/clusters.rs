@@ -293,14 +293,19 @@ impl Clusters {
     }
 
     /// The cells at arena positions `start..start + len` (from
-    /// [`Clusters::hint_members`]), their sites prefetched.
+    /// [`Clusters::hint_members`]; fewer where the arena ends).
     #[inline]
-    pub fn hint_cells(&self, start: u32, len: u32) -> &[u32] {
-        let cells = self.members.arena_from(start, len);
-        for &c in cells {
-            super::pages::prefetch(self.cell_site.as_ptr().wrapping_add(c as usize));
+    pub fn cells_at(&self, start: u32, len: u32) -> &[u32] {
+        self.members.arena_from(start, len)
+    }
+
+    /// Prefetches the sites of the cells at arena positions `start..start +
+    /// len` ([`Clusters::cells_at`]).
+    #[inline]
+    pub fn hint_cells(&self, start: u32, len: u32) {
+        for &c in self.cells_at(start, len) {
+            self.hint_cell(c);
         }
-        cells
     }
 
     /// Prefetches the site of `cell` (any id).

@@ -144,24 +144,15 @@ pub(super) struct Ahead {
     hints: bool,
 }
 
-impl Default for Ahead {
-    fn default() -> Self {
-        Ahead {
-            ring: [(Draw::default(), Stage::Done); AHEAD],
-            head: 0,
-            full: false,
-            hints: true,
-        }
-    }
-}
-
 impl Ahead {
     /// An empty ring for a lattice of `sites` sites: with hints where the
     /// lattice is too large for the caches ([`HINTED_SITES`]).
     pub fn for_lattice(sites: usize) -> Ahead {
         Ahead {
+            ring: [(Draw::default(), Stage::Done); AHEAD],
+            head: 0,
+            full: false,
             hints: sites >= HINTED_SITES,
-            ..Ahead::default()
         }
     }
 
@@ -296,7 +287,7 @@ fn next_stage<S: Selection>(stage: Stage, look: &Look<'_, S>) -> Stage {
         Stage::Sites { start, len } => {
             let lattice = &look.state.lattice;
             let mut bbox = [i32::MAX, i32::MIN, i32::MAX, i32::MIN];
-            for &c in clusters.hint_cells(start, len) {
+            for &c in clusters.cells_at(start, len) {
                 let Some(s) = clusters.hint_site(c) else {
                     return Stage::Done;
                 };
