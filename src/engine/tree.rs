@@ -24,6 +24,10 @@
 /// The entries of one block.
 const BLOCK: usize = 8;
 
+/// The nodes `1..TOP` (the top four levels) are what
+/// [`SumTree::set_below_top`] leaves to [`SumTree::close_top`].
+const TOP: usize = 16;
+
 /// Eight weights on one cache line.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(64))]
@@ -133,6 +137,64 @@ impl SumTree {
                 *nodes.get_unchecked_mut(n) = sum;
             }
         }
+    }
+
+    /// [`SumTree::set`] without the top of the tree: the path from item
+    /// `i` is recomputed up to the nodes of [`TOP`] and below, and the few
+    /// nodes above them are left stale until [`SumTree::close_top`]. For
+    /// several weights set in a row (a move's window, about 8), which
+    /// would each recompute the same top nodes: the tree is a function of
+    /// its leaves, so recomputing a node later gives the bits it would
+    /// have had. Nothing may read the total or pick before `close_top`.
+    #[inline]
+    pub fn set_below_top(&mut self, i: usize, w: f64) {
+        let (b, r) = (i / BLOCK, i % BLOCK);
+        let block = &mut self.blocks[b].0;
+        block[r] = w;
+        let mut sum = block_sum(&read_each(block));
+        let mut n = self.leaves + b;
+        let top = self.top();
+        let nodes = &mut self.nodes[..2 * self.leaves];
+        nodes[n] = sum;
+        while n >= 2 * top {
+            // As in `set`: n < 2 leaves, so n ^ 1 and n / 2 are nodes.
+            debug_assert!(n < nodes.len());
+            // SAFETY: n ^ 1 < 2 leaves = nodes.len() and n / 2 < n.
+            unsafe {
+                sum += *nodes.get_unchecked(n ^ 1);
+                n /= 2;
+                *nodes.get_unchecked_mut(n) = sum;
+            }
+        }
+    }
+
+    /// Recomputes the nodes above the ones [`SumTree::set_below_top`]
+    /// keeps, each from its two children, deepest first: after it the tree
+    /// is whole again.
+    #[inline]
+    pub fn close_top(&mut self) {
+        if self.leaves >= TOP {
+            // A fixed size: the loop unrolls, without bounds checks.
+            let nodes: &mut [f64; 2 * TOP] = (&mut self.nodes[..2 * TOP])
+                .try_into()
+                .expect("a tree of TOP leaves or more has 2 TOP nodes");
+            for n in (1..TOP).rev() {
+                nodes[n] = nodes[2 * n] + nodes[2 * n + 1];
+            }
+            return;
+        }
+        let top = self.top();
+        let nodes = &mut self.nodes[..2 * top];
+        for n in (1..top).rev() {
+            nodes[n] = nodes[2 * n] + nodes[2 * n + 1];
+        }
+    }
+
+    /// The first node that [`SumTree::set_below_top`] keeps: [`TOP`], or
+    /// the first block's node on a smaller tree.
+    #[inline]
+    fn top(&self) -> usize {
+        TOP.min(self.leaves)
     }
 
     /// Sets several leaves, then recomputes every block sum and inner node
@@ -301,29 +363,44 @@ mod tests {
     }
 
     proptest! {
-        /// Incremental updates, one by one or in batches, give the same bits
-        /// as a tree built from the final leaves.
+        /// Incremental updates, one by one, in batches, or below the top
+        /// with the top closed later, give the same bits as a tree built
+        /// from the final leaves (trees smaller and larger than the top).
         #[test]
         fn updates_equal_a_rebuild(
-            len in 1usize..600,
-            ops in proptest::collection::vec((0usize..600, 0.0f64..10.0, any::<bool>(), any::<bool>()), 0..200),
+            len in 1usize..1200,
+            ops in proptest::collection::vec((0usize..1200, 0.0f64..10.0, any::<bool>(), 0u8..3), 0..200),
         ) {
             let mut t = SumTree::new(len);
             let mut w = vec![0.0; len];
             let mut batch = Vec::new();
-            for (i, x, now, single) in ops {
+            let mut open = false;
+            for (i, x, now, how) in ops {
                 let i = i % len;
                 w[i] = x;
-                if single {
-                    t.set_many(batch.drain(..));
-                    t.set(i, x);
-                } else {
-                    batch.push((i, x));
+                match how {
+                    0 => batch.push((i, x)),
+                    1 => {
+                        t.close_top();
+                        t.set_many(batch.drain(..));
+                        t.set(i, x);
+                    }
+                    _ => {
+                        t.set_many(batch.drain(..));
+                        t.set_below_top(i, x);
+                        open = true;
+                    }
                 }
                 if now {
+                    if open {
+                        t.close_top();
+                        open = false;
+                        prop_assert_eq!(t.first_stale_node(), None);
+                    }
                     t.set_many(batch.drain(..));
                 }
             }
+            t.close_top();
             t.set_many(batch.drain(..));
             let fresh = SumTree::from_weights(&w);
             prop_assert_eq!(t.first_stale_node(), None);

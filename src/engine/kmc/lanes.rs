@@ -151,6 +151,63 @@ impl Lanes {
         Some((mask.count_ones() as usize, sum(&acceptances)))
     }
 
+    /// Whether every site of the window of unwrapped columns `x_lo..=x_hi`
+    /// and rows `y_lo..=y_hi` passes [`Lanes::fits`], and `table` is as
+    /// long as the path was made for: then [`Lanes::ring_sum_fitted`]
+    /// reads the ring of each, with no test per site. The window must lie
+    /// within `1..=side - 2` both ways, and must not hold the last interior
+    /// site (`side - 2`, `side - 2`), the one whose row below can not be
+    /// read four sites wide: a site (x, y) of such a window has
+    /// a + l + 2 = (y + 1) l + x + 2 < l^2.
+    #[inline(always)]
+    pub(super) fn fits_window(&self, state: &State, table: &[f64], window: [i32; 4]) -> bool {
+        let [x_lo, x_hi, y_lo, y_hi] = window;
+        let side = self.side;
+        let sites = side as usize * side as usize;
+        x_lo >= 1
+            && y_lo >= 1
+            && x_hi <= side - 2
+            && y_hi <= side - 2
+            && (x_hi <= side - 3 || y_hi <= side - 3)
+            && table.len() >= self.table_len
+            && state.energy.keys().len() >= sites
+            && state.clusters.site_cells().len() >= sites
+    }
+
+    /// [`Lanes::ring`] of site `a` of a window that [`Lanes::fits_window`]
+    /// accepted, without the test per site: the acceptances into `out`,
+    /// the mask of the empty neighbours returned.
+    ///
+    /// # Safety
+    ///
+    /// `a` must be a site of such a window, and `table` the one given to
+    /// `fits_window`.
+    #[inline(always)]
+    pub(super) unsafe fn ring_fitted(
+        &self,
+        state: &State,
+        table: &[f64],
+        a: u32,
+        out: &mut [f64; 8],
+    ) -> u32 {
+        debug_assert!({
+            let (x, y) = state.lattice.xy(a);
+            self.fits(state, a, x, y) && table.len() >= self.table_len
+        });
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: `fits` holds for `a` (the caller's window), the table
+            // is as long as `new` checked, and a `Lanes` exists only where
+            // the processor has AVX2.
+            unsafe { gather(self, state, table, a, out) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (state, table, a, out);
+            unreachable!("a `Lanes` exists only on x86-64")
+        }
+    }
+
     /// Whether the vector path may read the ring of site `a` = (`x`, `y`):
     /// off every edge the ring's rows span `a - l - 1 ..= a + l + 1`, and
     /// they are read four entries wide, so the last read entry, `a + l + 2`,
@@ -322,6 +379,37 @@ mod tests {
                 assert!(!refused, "site {s}");
             }
         }
+    }
+
+    /// A window is accepted exactly when every one of its sites is: every
+    /// window of the 9 x 9 lattice within -1..=9 both ways (the last
+    /// interior site (7, 7) in it or not), and a table one entry short.
+    #[test]
+    fn a_window_is_accepted_when_each_of_its_sites_is() {
+        let state = corner_cell();
+        let table = vec![1.0; 1 << 17];
+        let lanes = Lanes::new(&state.lattice, [0; 8], 1 << 16, table.len()).expect("bounds hold");
+        let mut accepted = 0;
+        for x_lo in -1..=9 {
+            for x_hi in x_lo..=9 {
+                for y_lo in -1..=9 {
+                    for y_hi in y_lo..=9 {
+                        let window = [x_lo, x_hi, y_lo, y_hi];
+                        let each = (x_lo..=x_hi).all(|x| {
+                            (y_lo..=y_hi).all(|y| {
+                                let inside = (0..9).contains(&x) && (0..9).contains(&y);
+                                inside && lanes.fits(&state, (y * 9 + x) as u32, x, y)
+                            })
+                        });
+                        let whole = lanes.fits_window(&state, &table, window);
+                        assert_eq!(whole, each, "window {window:?}");
+                        accepted += usize::from(whole);
+                        assert!(!lanes.fits_window(&state, &table[1..], window));
+                    }
+                }
+            }
+        }
+        assert!(accepted > 0);
     }
 
     #[test]

@@ -346,6 +346,40 @@ impl TileBits {
     }
 }
 
+/// A site of a window and its cell's ring, read by the vector path
+/// ([`Lanes::ring`]): the acceptances of the moves in direction order (+0.0
+/// for occupied neighbours) and the mask of the empty neighbours.
+#[derive(Clone, Copy, Debug, Default)]
+struct Ring {
+    acceptances: [f64; 8],
+    empty: u32,
+    site: u32,
+}
+
+/// The largest window, in sites, whose rings [`RollWeights::update_window`]
+/// reads in a pass of their own (a move's window has 90; the scratch is 80
+/// bytes a site).
+const RING_WINDOW: usize = 256;
+
+/// An entry of a window's list that names its site.
+trait Sited {
+    fn site(&self) -> u32;
+}
+
+impl Sited for Ring {
+    #[inline(always)]
+    fn site(&self) -> u32 {
+        self.site
+    }
+}
+
+impl Sited for (u32, i32, i32) {
+    #[inline(always)]
+    fn site(&self) -> u32 {
+        self.0
+    }
+}
+
 /// Up to this many changed weights are written leaf by leaf (each with its
 /// own path to the root); larger batches (merges) share their ancestors.
 const SMALL_BATCH: usize = 64;
@@ -372,6 +406,9 @@ pub struct RollWeights {
     /// Scratch of [`Self::update_window`]: the window's marked sites and
     /// their coordinates.
     found: Vec<(u32, i32, i32)>,
+    /// Scratch of [`Self::update_window`] off the edges: the window's
+    /// marked sites with their rings.
+    rings: Vec<Ring>,
     /// The vector path for a cell's ring, when the processor has it
     /// ([`Lanes`]: same bits as the path one neighbour at a time).
     lanes: Option<Lanes>,
@@ -404,6 +441,7 @@ impl RollWeights {
             dirty: Vec::new(),
             batch: Vec::new(),
             found: Vec::new(),
+            rings: Vec::new(),
             lanes: Lanes::detect(&state.lattice, own, zero, table_len),
             settled: false,
         };
@@ -687,27 +725,99 @@ impl RollWeights {
             return;
         }
         let periodic = state.lattice.boundary() == Boundary::Periodic;
-        let clusters = &state.clusters;
-        let cells = clusters.site_cells();
-        // Three passes, so that the weights in the middle one, the costly
-        // part (dependent loads and gathers), have no branch on the data
-        // between them and the processor can overlap several cells: the
-        // window's marked sites first (the branches of the tile bits), then
-        // every weight, then the ones that changed into the tree.
-        let mut found = std::mem::take(&mut self.found);
-        found.clear();
-        self.sites
-            .for_each_in(window, periodic, |s, x, y| found.push((s, x, y)));
         // Grown, never cleared: every entry read below was written in this
         // pass (no fill per window).
         let mut changed = std::mem::take(&mut self.batch);
-        if changed.len() < found.len() {
-            changed.resize(found.len(), (0, 0.0));
+        let table = &self.table.values;
+        // Three passes, so that the weights, the costly part (dependent
+        // loads and gathers), have no branch on the data between them and
+        // the processor can overlap several cells: the window's marked
+        // sites first (the branches of the tile bits), then every weight,
+        // then the ones that changed into the tree. A window off every edge
+        // (the common case) reads each ring by the vector path with no
+        // test per cell, in the first pass, so that the table's gathers of
+        // several cells are in flight at once, ahead of the sums.
+        // (A translated cluster's box larger than `RING_WINDOW` sites takes
+        // the other way, so that the rings' scratch stays small.)
+        let area = ((window[1] - window[0] + 1) * (window[3] - window[2] + 1)) as usize;
+        let lanes = self
+            .lanes
+            .filter(|lanes| area <= RING_WINDOW && lanes.fits_window(state, table, window));
+        let k = match lanes {
+            Some(lanes) => {
+                let mut rings = std::mem::take(&mut self.rings);
+                if rings.len() < area {
+                    rings.resize(area, Ring::default());
+                }
+                let mut n = 0;
+                self.sites.for_each_in(window, periodic, |s, _, _| {
+                    let ring = &mut rings[n];
+                    ring.site = s;
+                    // SAFETY: `s` is a site of the window `fits_window`
+                    // accepted, with this table.
+                    ring.empty =
+                        unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) };
+                    n += 1;
+                });
+                if changed.len() < n {
+                    changed.resize(n, (0, 0.0));
+                }
+                let k =
+                    self.weigh::<P, R, _>(state, physics, &rings[..n], &mut changed, |f, ring| {
+                        let empty = ring.empty.count_ones() as usize;
+                        f * physics.roll_weight(empty, lanes::sum(&ring.acceptances))
+                    });
+                self.rings = rings;
+                k
+            }
+            None => {
+                let mut found = std::mem::take(&mut self.found);
+                found.clear();
+                self.sites
+                    .for_each_in(window, periodic, |s, x, y| found.push((s, x, y)));
+                if changed.len() < found.len() {
+                    changed.resize(found.len(), (0, 0.0));
+                }
+                let k =
+                    self.weigh::<P, R, _>(state, physics, &found, &mut changed, |f, &(s, x, y)| {
+                        self.site_weight_xy(state, physics, f, s, x, y)
+                    });
+                self.found = found;
+                k
+            }
+        };
+        // The top of the tree once for the window, not once per weight.
+        for &(c, w) in &changed[..k] {
+            self.tree.set_below_top(c, w);
         }
+        if k > 0 {
+            self.tree.close_top();
+        }
+        self.batch = changed;
+    }
+
+    /// The middle pass of [`Self::update_window`]: the weight of the cell
+    /// at each of `sites` (`weight(factor, entry)` for a cell of a
+    /// rejection-free cluster, whose factor p_roll(n)/n it is given, 0 for
+    /// others) into `changed`, in order, of which the first k returned are
+    /// the ones that differ from the tree's.
+    #[inline(always)]
+    fn weigh<P: Physics, R: Rolling, T: Sited>(
+        &self,
+        state: &State,
+        physics: &P,
+        sites: &[T],
+        changed: &mut [(usize, f64)],
+        weight: impl Fn(f64, &T) -> f64,
+    ) -> usize {
+        let clusters = &state.clusters;
+        let cells = clusters.site_cells();
         let mut k = 0;
+        // Neighbouring cells often share a cluster: the factor of the last
+        // one is kept.
         let mut last: Option<(u32, Option<f64>)> = None;
-        for &(s, x, y) in &found {
-            let c = cells[s as usize];
+        for entry in sites {
+            let c = cells[entry.site() as usize];
             let id = clusters.cluster_of(c);
             let f = match last {
                 Some((last_id, f)) if last_id == id => f,
@@ -717,19 +827,12 @@ impl RollWeights {
                     f
                 }
             };
-            let w = match f {
-                Some(f) => self.site_weight_xy(state, physics, f, s, x, y),
-                None => 0.0,
-            };
+            let w = f.map_or(0.0, |f| weight(f, entry));
             // Written always, kept when it changed: no branch.
             changed[k] = (c as usize, w);
             k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
         }
-        for &(c, w) in &changed[..k] {
-            self.tree.set(c, w);
-        }
-        self.found = found;
-        self.batch = changed;
+        k
     }
 
     /// Marks every cell of a rejection-free cluster within reach + 1 of site
