@@ -2,8 +2,9 @@
 //! M8.1), on x86-64 processors with AVX2 (and POPCNT, which every AVX2
 //! processor has): the occupancy and the field keys of the cell's Moore ring
 //! are read as three rows of four sites each (plain loads, shuffled into
-//! direction order), and the acceptances of the moves to the empty
-//! neighbours are gathered in two instructions. Whether the processor has
+//! direction order), the eight table indices are made at once, and the
+//! acceptances are read by eight plain loads, the lanes of occupied
+//! neighbours then zeroed. Whether the processor has
 //! AVX2 is detected when the weights are built; without it, on other
 //! processors, and for sites on an edge (whose neighbours are not the site
 //! plus fixed steps), [`super::weights`] reads the ring one neighbour at a
@@ -107,7 +108,7 @@ impl Lanes {
     /// wide), or for a table shorter than the one the path was made for
     /// (then the caller reads the ring one neighbour at a time).
     // Always inlined (with `ring_sum` and `fits`), so that in a caller
-    // compiled for AVX2 `gather` is inlined too.
+    // compiled for AVX2 `read_ring` is inlined too.
     #[inline(always)]
     pub(super) fn ring(
         &self,
@@ -124,7 +125,7 @@ impl Lanes {
         {
             let mut acceptances = [0.0; 8];
             // SAFETY: see `fits`, and the table is as long as `new` checked.
-            let mask = unsafe { gather(self, state, table, a, &mut acceptances) };
+            let mask = unsafe { read_ring(self, state, table, a, &mut acceptances) };
             Some((acceptances, mask))
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -199,7 +200,7 @@ impl Lanes {
             // SAFETY: `fits` holds for `a` (the caller's window), the table
             // is as long as `new` checked, and a `Lanes` exists only where
             // the processor has AVX2.
-            unsafe { gather(self, state, table, a, out) }
+            unsafe { read_ring(self, state, table, a, out) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
@@ -235,7 +236,13 @@ impl Lanes {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
 #[inline]
-unsafe fn gather(lanes: &Lanes, state: &State, table: &[f64], a: u32, out: &mut [f64; 8]) -> u32 {
+unsafe fn read_ring(
+    lanes: &Lanes,
+    state: &State,
+    table: &[f64],
+    a: u32,
+    out: &mut [f64; 8],
+) -> u32 {
     use std::arch::x86_64::*;
     let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
     let l = lanes.side as usize;
@@ -292,24 +299,22 @@ unsafe fn gather(lanes: &Lanes, state: &State, table: &[f64], a: u32, out: &mut 
         widen(_mm256_castsi256_si128(empty)),
         widen(_mm256_extracti128_si256::<1>(empty)),
     );
-    // SAFETY: only the lanes of empty neighbours are read, at indices that
-    // lie inside the table (clamped keys, and the bounds of `Lanes::new`).
-    let (low, high) = unsafe {
-        (
-            _mm256_mask_i32gather_pd::<8>(
-                _mm256_setzero_pd(),
-                table.as_ptr(),
-                _mm256_castsi256_si128(index),
-                low_empty,
-            ),
-            _mm256_mask_i32gather_pd::<8>(
-                _mm256_setzero_pd(),
-                table.as_ptr(),
-                _mm256_extracti128_si256::<1>(index),
-                high_empty,
-            ),
-        )
-    };
+    // Eight plain loads, every lane's (the index of an occupied
+    // neighbour's lane lies inside the table too: the keys are clamped),
+    // then the occupied lanes zeroed (+0.0, all bits clear), what two
+    // masked gathers gave. On AMD's Zen 3 a gather is a long microcoded
+    // sequence that the processor issues one at a time: the plain loads
+    // made a compaction run about 4 % faster there (same bits); on the
+    // Intel machine of 2026-12-15 the two ways were even.
+    let mut at = [0i32; 8];
+    // SAFETY: a store of eight i32 into an array of eight.
+    unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), index) };
+    let p = table.as_ptr();
+    // SAFETY: every index lies inside the table (clamped keys, and the
+    // bounds of `Lanes::new`).
+    let v = at.map(|i| unsafe { *p.add(i as usize) });
+    let low = _mm256_and_pd(_mm256_setr_pd(v[0], v[1], v[2], v[3]), low_empty);
+    let high = _mm256_and_pd(_mm256_setr_pd(v[4], v[5], v[6], v[7]), high_empty);
     // SAFETY: two stores of four doubles into an array of eight.
     unsafe {
         _mm256_storeu_pd(out.as_mut_ptr(), low);

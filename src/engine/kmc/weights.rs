@@ -695,8 +695,8 @@ impl RollWeights {
     }
 
     /// [`Self::update_window`] compiled for AVX2, so that the whole pass is
-    /// one body: the window's weights, the rings' gathers (`Lanes::ring`
-    /// and `gather` are inlined into it) and the tree's updates. Compiled
+    /// one body: the window's weights, the rings' table reads (`Lanes::ring`
+    /// and `read_ring` are inlined into it) and the tree's updates. Compiled
     /// without AVX2, the vector ring was a call of its own, and so was each
     /// site's weight, a closure (11 % fewer instructions and about 5 % less
     /// time in a compaction run, measured); only called where the processor
@@ -730,12 +730,12 @@ impl RollWeights {
         let mut changed = std::mem::take(&mut self.batch);
         let table = &self.table.values;
         // Three passes, so that the weights, the costly part (dependent
-        // loads and gathers), have no branch on the data between them and
+        // loads and table reads), have no branch on the data between them and
         // the processor can overlap several cells: the window's marked
         // sites first (the branches of the tile bits), then every weight,
         // then the ones that changed into the tree. A window off every edge
         // (the common case) reads each ring by the vector path with no
-        // test per cell, in the first pass, so that the table's gathers of
+        // test per cell, in the first pass, so that the table reads of
         // several cells are in flight at once, ahead of the sums.
         // (A translated cluster's box larger than `RING_WINDOW` sites takes
         // the other way, so that the rings' scratch stays small.)
