@@ -827,7 +827,10 @@ impl RollWeights {
                     f
                 }
             };
-            let w = f.map_or(0.0, |f| weight(f, entry));
+            let w = match f {
+                Some(f) => weight(f, entry),
+                None => 0.0,
+            };
             // Written always, kept when it changed: no branch.
             changed[k] = (c as usize, w);
             k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
