@@ -18,8 +18,11 @@
 //! (`read_each`).
 //!
 //! Costs: setting one weight O(log(n / 8)); [`SumTree::set_many`]
-//! recomputes each touched block and inner node once; a pick descends from
-//! the root, O(log(n / 8)), then scans one block.
+//! recomputes each touched block and inner node once;
+//! [`SumTree::set_below_top`] stops below the top four levels, which
+//! [`SumTree::close_top`] then recomputes once for several weights (15
+//! nodes); a pick descends from the root, O(log(n / 8)), then scans one
+//! block.
 
 /// The entries of one block.
 const BLOCK: usize = 8;
@@ -111,32 +114,9 @@ impl SumTree {
     }
 
     /// Sets the weight of item `i` and recomputes the sums above it.
-    ///
-    /// Each parent is the sum just computed plus the sibling, kept in a
-    /// register rather than read back from the node just stored: the same
-    /// bits (floating-point addition is commutative, so node + sibling is
-    /// the parent's left + right), with one load and one addition per level
-    /// on the chain instead of a store forwarded to the next level's load.
     #[inline]
     pub fn set(&mut self, i: usize, w: f64) {
-        let (b, r) = (i / BLOCK, i % BLOCK);
-        let block = &mut self.blocks[b].0;
-        block[r] = w;
-        let mut sum = block_sum(&read_each(block));
-        let mut n = self.leaves + b;
-        let nodes = &mut self.nodes[..2 * self.leaves];
-        nodes[n] = sum;
-        while n > 1 {
-            // n < 2 leaves (it starts at leaves + b, b < leaves, and halves),
-            // so n ^ 1 and n / 2 are nodes too: no bounds checks.
-            debug_assert!(n < nodes.len());
-            // SAFETY: n ^ 1 < 2 leaves = nodes.len() and n / 2 < n, as above.
-            unsafe {
-                sum += *nodes.get_unchecked(n ^ 1);
-                n /= 2;
-                *nodes.get_unchecked_mut(n) = sum;
-            }
-        }
+        self.set_up_to(i, w, 1);
     }
 
     /// [`SumTree::set`] without the top of the tree: the path from item
@@ -148,18 +128,31 @@ impl SumTree {
     /// have had. Nothing may read the total or pick before `close_top`.
     #[inline]
     pub fn set_below_top(&mut self, i: usize, w: f64) {
+        self.set_up_to(i, w, self.top());
+    }
+
+    /// Sets the weight of item `i` and recomputes the sums above it up to
+    /// node `top` (1: the root) and the nodes of its level.
+    ///
+    /// Each parent is the sum just computed plus the sibling, kept in a
+    /// register rather than read back from the node just stored: the same
+    /// bits (floating-point addition is commutative, so node + sibling is
+    /// the parent's left + right), with one load and one addition per level
+    /// on the chain instead of a store forwarded to the next level's load.
+    #[inline(always)]
+    fn set_up_to(&mut self, i: usize, w: f64, top: usize) {
         let (b, r) = (i / BLOCK, i % BLOCK);
         let block = &mut self.blocks[b].0;
         block[r] = w;
         let mut sum = block_sum(&read_each(block));
         let mut n = self.leaves + b;
-        let top = self.top();
         let nodes = &mut self.nodes[..2 * self.leaves];
         nodes[n] = sum;
         while n >= 2 * top {
-            // As in `set`: n < 2 leaves, so n ^ 1 and n / 2 are nodes.
+            // n < 2 leaves (it starts at leaves + b, b < leaves, and halves),
+            // so n ^ 1 and n / 2 are nodes too: no bounds checks.
             debug_assert!(n < nodes.len());
-            // SAFETY: n ^ 1 < 2 leaves = nodes.len() and n / 2 < n.
+            // SAFETY: n ^ 1 < 2 leaves = nodes.len() and n / 2 < n, as above.
             unsafe {
                 sum += *nodes.get_unchecked(n ^ 1);
                 n /= 2;
