@@ -124,8 +124,9 @@ impl Lanes {
         #[cfg(target_arch = "x86_64")]
         {
             let mut acceptances = [0.0; 8];
-            // SAFETY: see `fits`, and the table is as long as `new` checked.
-            let mask = unsafe { read_ring(self, state, table, a, &mut acceptances) };
+            // SAFETY: `a` fits and the table is long enough, checked above:
+            // a window of one site that `fits_window` would accept.
+            let mask = unsafe { self.ring_fitted(state, table, a, &mut acceptances) };
             Some((acceptances, mask))
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -154,25 +155,21 @@ impl Lanes {
 
     /// Whether every site of the window of unwrapped columns `x_lo..=x_hi`
     /// and rows `y_lo..=y_hi` passes [`Lanes::fits`], and `table` is as
-    /// long as the path was made for: then [`Lanes::ring_sum_fitted`]
-    /// reads the ring of each, with no test per site. The window must lie
-    /// within `1..=side - 2` both ways, and must not hold the last interior
-    /// site (`side - 2`, `side - 2`), the one whose row below can not be
-    /// read four sites wide: a site (x, y) of such a window has
-    /// a + l + 2 = (y + 1) l + x + 2 < l^2.
+    /// long as the path was made for: then [`Lanes::ring_fitted`] reads
+    /// the ring of each, with no test per site. The sites that fit are the
+    /// interior less its last site, the interior's far corner, and the
+    /// largest index of a window is its far corner's: so a window fits
+    /// when its two corners do.
     #[inline(always)]
     pub(super) fn fits_window(&self, state: &State, table: &[f64], window: [i32; 4]) -> bool {
         let [x_lo, x_hi, y_lo, y_hi] = window;
-        let side = self.side;
-        let sites = side as usize * side as usize;
-        x_lo >= 1
-            && y_lo >= 1
-            && x_hi <= side - 2
-            && y_hi <= side - 2
-            && (x_hi <= side - 3 || y_hi <= side - 3)
-            && table.len() >= self.table_len
-            && state.energy.keys().len() >= sites
-            && state.clusters.site_cells().len() >= sites
+        // (In i64: an unwrapped corner may lie past the last row; `fits`
+        // refuses it by its coordinates whatever the site index says.)
+        let corner = |x: i32, y: i32| {
+            let a = i64::from(y) * i64::from(self.side) + i64::from(x);
+            self.fits(state, a as u32, x, y)
+        };
+        table.len() >= self.table_len && corner(x_lo, y_lo) && corner(x_hi, y_hi)
     }
 
     /// [`Lanes::ring`] of site `a` of a window that [`Lanes::fits_window`]

@@ -725,8 +725,7 @@ impl RollWeights {
             return;
         }
         let periodic = state.lattice.boundary() == Boundary::Periodic;
-        // Grown, never cleared: every entry read below was written in this
-        // pass (no fill per window).
+        // Grown in `weigh`, never cleared (no fill per window).
         let mut changed = std::mem::take(&mut self.batch);
         let table = &self.table.values;
         // Three passes, so that the weights, the costly part (dependent
@@ -759,9 +758,6 @@ impl RollWeights {
                         unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) };
                     n += 1;
                 });
-                if changed.len() < n {
-                    changed.resize(n, (0, 0.0));
-                }
                 let k =
                     self.weigh::<P, R, _>(state, physics, &rings[..n], &mut changed, |f, ring| {
                         let empty = ring.empty.count_ones() as usize;
@@ -775,9 +771,6 @@ impl RollWeights {
                 found.clear();
                 self.sites
                     .for_each_in(window, periodic, |s, x, y| found.push((s, x, y)));
-                if changed.len() < found.len() {
-                    changed.resize(found.len(), (0, 0.0));
-                }
                 let k =
                     self.weigh::<P, R, _>(state, physics, &found, &mut changed, |f, &(s, x, y)| {
                         self.site_weight_xy(state, physics, f, s, x, y)
@@ -807,9 +800,13 @@ impl RollWeights {
         state: &State,
         physics: &P,
         sites: &[T],
-        changed: &mut [(usize, f64)],
+        changed: &mut Vec<(usize, f64)>,
         weight: impl Fn(f64, &T) -> f64,
     ) -> usize {
+        // Grown, never cleared: every entry read is written first.
+        if changed.len() < sites.len() {
+            changed.resize(sites.len(), (0, 0.0));
+        }
         let clusters = &state.clusters;
         let cells = clusters.site_cells();
         let mut k = 0;
