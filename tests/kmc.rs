@@ -9,7 +9,7 @@
 use cellagg::engine::Simulation;
 use cellagg::engine::catalogue::SizeClasses;
 use cellagg::engine::clock::{Clock, Poisson};
-use cellagg::engine::kmc::{EventEngine, Immobile, Kmc, KmcAttempts, Rolling};
+use cellagg::engine::kmc::{AllRolling, EventEngine, Immobile, Kmc, KmcAttempts, Rolling};
 use cellagg::engine::select::Selection;
 use cellagg::engine::sweep::Sweep;
 use cellagg::engine::{Engine, EngineKind, SimRng, is_absorbing};
@@ -482,23 +482,66 @@ proptest! {
     }
 }
 
+/// Windows larger than the scratch of rings the window pass reads ahead
+/// (the boxes of large clusters that translate and roll rejection-free:
+/// two 9 x 9 blocks under `AllRolling`, n_c infinite, mu = 4, whose boxes
+/// hold 441 sites or more), off the edges of a lattice wide enough for
+/// them: every weight exact after every event.
+#[test]
+fn large_translated_boxes_keep_the_weights_exact() {
+    for (boundary, neighbourhood) in [
+        (Boundary::Periodic, Neighbourhood::Rings),
+        (Boundary::Walls, Neighbourhood::Shells),
+    ] {
+        let l = 48;
+        let block =
+            |x0: usize, y0: usize| (0..81).map(move |i| ((y0 + i / 9) * l + x0 + i % 9) as u32);
+        let sites: Vec<u32> = block(8, 8).chain(block(28, 26)).collect();
+        let params = Params {
+            l,
+            n0: sites.len(),
+            mu: 4.0,
+            n_c: CriticalSize::Infinite,
+            boundary,
+            neighbourhood,
+            ..Params::default()
+        };
+        let state = State::from_sites(params, Lattice::new(l, boundary), &sites);
+        let moves = events_checked::<AllRolling>(state, 7, 600).unwrap();
+        assert!(moves > 5, "{moves} translations");
+    }
+}
+
 /// [`EventEngine::check_invariants`] after each of 300 events of the engine
 /// with rolling policy `R` (the default `Settling`, which may settle on the
 /// way, and `Immobile`, settled from the start).
 fn every_event_checked<R: Rolling>(params: &Params, seed: u64) -> Result<(), TestCaseError> {
     let mut rng = rng(seed);
-    let mut state = State::new(params, &mut rng).expect("valid parameters");
+    let state = State::new(params, &mut rng).expect("valid parameters");
+    events_checked::<R>(state, seed, 300).map(|_| ())
+}
+
+/// [`EventEngine::check_invariants`] after each of `events` events from
+/// `state`; returns the number of translations among them.
+fn events_checked<R: Rolling>(
+    mut state: State,
+    seed: u64,
+    events: usize,
+) -> Result<usize, TestCaseError> {
+    let mut rng = rng(seed);
     let mut kmc = EventEngine::<Model, SizeClasses, Poisson, R>::new(&state, 0.0);
     prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
-    for _ in 0..300 {
-        let Some(_) = kmc.step(&mut state, &mut rng) else {
+    let mut moves = 0;
+    for _ in 0..events {
+        let Some(action) = kmc.step(&mut state, &mut rng) else {
             prop_assert!(is_absorbing(&state, &Model::new(&state.params)));
             break;
         };
+        moves += usize::from(matches!(action.outcome, Outcome::Moved { .. }));
         prop_assert_eq!(kmc.check_invariants(&state), Ok(()));
     }
     prop_assert_eq!(state.check_invariants(), Ok(()));
-    Ok(())
+    Ok(moves)
 }
 
 // ---------------------------------------------------------------------------

@@ -135,7 +135,7 @@ impl Lattice {
         if self.interior_xy(x, y) {
             self.steps.map(|step| (s as i32 + step) as u32)
         } else {
-            self.edge_row(s)
+            self.edge_row(x, y)
         }
     }
 
@@ -178,16 +178,24 @@ impl Lattice {
         }
     }
 
-    /// [`Lattice::moore_row`] of a site on an edge: its coordinates once,
-    /// then each neighbour's by one step of wrapping (or a wall test), not a
-    /// division and two remainders per direction as [`Lattice::offset`].
+    /// [`Lattice::moore_row`] of the site at (`x`, `y`) on an edge: the
+    /// three columns and three rows around it by one step of wrapping (or a
+    /// wall test) each, not a division and two remainders per direction as
+    /// [`Lattice::offset`].
     #[inline(never)]
-    fn edge_row(&self, s: u32) -> [u32; 8] {
-        let (x, y) = self.xy(s);
-        DIRS.map(|(dx, dy)| match (self.fold(x + dx), self.fold(y + dy)) {
-            (Some(nx), Some(ny)) => self.site(nx, ny),
-            _ => NO_SITE,
-        })
+    fn edge_row(&self, x: i32, y: i32) -> [u32; 8] {
+        let fold = |v: i32| self.fold(v);
+        let columns = [fold(x - 1), fold(x), fold(x + 1)];
+        let row = |v: i32| fold(v).map(|ny| ny as usize * self.l);
+        let rows = [row(y - 1), row(y), row(y + 1)];
+        // A loop, not `DIRS.map`, which the compiler left as a call.
+        let mut ring = [NO_SITE; 8];
+        for (n, &(dx, dy)) in ring.iter_mut().zip(&DIRS) {
+            if let (Some(nx), Some(row)) = (columns[(dx + 1) as usize], rows[(dy + 1) as usize]) {
+                *n = (row + nx as usize) as u32;
+            }
+        }
+        ring
     }
 
     /// Minimal-image displacement from `a` to `b` (plain difference on walls).

@@ -24,17 +24,13 @@
 //! the README's benchmarks).
 
 use crate::model::energy::KEY_MAX;
-use crate::model::lattice::{DIRS, Lattice};
+use crate::model::lattice::Lattice;
 use crate::model::state::State;
 
 /// What the vector path needs to know of the lattice and the acceptance
-/// table: the site steps of the eight Moore directions away from every edge,
-/// the side, and how a move's table index is made.
+/// table: the side, and how a move's table index is made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) struct Lanes {
-    /// Step of direction d from a site off every edge: `DIRS[d]` as a
-    /// difference of site indices.
-    steps: [i32; 8],
     /// The move in direction d of the cell at site a, to site s, reads the
     /// table at `zero + key(a) + own[d] - key(s)`.
     own: [i32; 8],
@@ -72,8 +68,7 @@ impl Lanes {
         let (low, high) = (own.iter().min()?, own.iter().max()?);
         let first = i64::from(zero) + i64::from(*low) - i64::from(KEY_MAX);
         let last = i64::from(zero) + i64::from(*high) + i64::from(KEY_MAX);
-        (first >= 0 && last < table_len as i64).then(|| Lanes {
-            steps: DIRS.map(|(dx, dy)| dy * side + dx),
+        (first >= 0 && last < table_len as i64).then_some(Lanes {
             own,
             zero,
             side,
@@ -93,64 +88,39 @@ impl Lanes {
         false
     }
 
-    /// The Moore neighbour of site `a` in direction `d`, for a site that
-    /// [`Lanes::ring`] accepted.
-    #[inline]
-    pub(super) fn neighbour(&self, a: u32, d: usize) -> u32 {
-        (a as i32 + self.steps[d]) as u32
-    }
-
     /// For the cell at site `a` = (`x`, `y`) of `state`: the acceptance of
-    /// its move to each Moore neighbour in [`DIRS`] order, read from
-    /// `table` (+0.0 for an occupied neighbour), and the mask of the empty
-    /// neighbours (bit d for direction d). `None` for a site on an edge, for
-    /// the last interior site (its row below can not be read four sites
-    /// wide), or for a table shorter than the one the path was made for
-    /// (then the caller reads the ring one neighbour at a time).
-    // Always inlined (with `ring_sum` and `fits`), so that in a caller
-    // compiled for AVX2 `read_ring` is inlined too.
+    /// its move to each Moore neighbour in [`DIRS`](crate::model::lattice::DIRS) order, read from
+    /// `table`, into `out` (+0.0 for an occupied neighbour), and the mask of
+    /// the empty neighbours (bit d for direction d). `None` for a site on an
+    /// edge, for the last interior site (its row below can not be read four
+    /// sites wide), or for a table shorter than the one the path was made
+    /// for (then the caller reads the ring one neighbour at a time).
+    // Always inlined (with `fits`), so that in a caller compiled for AVX2
+    // `read_empty` and `read_acceptances` are inlined too.
     #[inline(always)]
-    pub(super) fn ring(
+    pub(super) fn ring_into(
         &self,
         state: &State,
         table: &[f64],
         a: u32,
         x: i32,
         y: i32,
-    ) -> Option<([f64; 8], u32)> {
+        out: &mut [f64; 8],
+    ) -> Option<u32> {
         if !self.fits(state, a, x, y) || table.len() < self.table_len {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
         {
-            let mut acceptances = [0.0; 8];
             // SAFETY: `a` fits and the table is long enough, checked above:
             // a window of one site that `fits_window` would accept.
-            let mask = unsafe { self.ring_fitted(state, table, a, &mut acceptances) };
-            Some((acceptances, mask))
+            Some(unsafe { self.ring_fitted(state, table, a, out) })
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let _ = table;
+            let _ = (table, out);
             None
         }
-    }
-
-    /// [`Lanes::ring`] as the number of empty neighbours and the sum of
-    /// the acceptances of the moves to them, in direction order: the sum of
-    /// all eight lanes in direction order, which is that sum bit for bit
-    /// (see the module docs).
-    #[inline(always)]
-    pub(super) fn ring_sum(
-        &self,
-        state: &State,
-        table: &[f64],
-        a: u32,
-        x: i32,
-        y: i32,
-    ) -> Option<(usize, f64)> {
-        let (acceptances, mask) = self.ring(state, table, a, x, y)?;
-        Some((mask.count_ones() as usize, sum(&acceptances)))
     }
 
     /// Whether every site of the window of unwrapped columns `x_lo..=x_hi`
@@ -172,7 +142,7 @@ impl Lanes {
         table.len() >= self.table_len && corner(x_lo, y_lo) && corner(x_hi, y_hi)
     }
 
-    /// [`Lanes::ring`] of site `a` of a window that [`Lanes::fits_window`]
+    /// [`Lanes::ring_into`] of site `a` of a window that [`Lanes::fits_window`]
     /// accepted, without the test per site: the acceptances into `out`,
     /// the mask of the empty neighbours returned.
     ///
@@ -188,6 +158,56 @@ impl Lanes {
         a: u32,
         out: &mut [f64; 8],
     ) -> u32 {
+        // SAFETY: the caller's (the same conditions).
+        unsafe {
+            let empty = self.empty_fitted(state, a);
+            self.acceptances_fitted(state, table, a, empty, out);
+            empty
+        }
+    }
+
+    /// The mask of the empty Moore neighbours of site `a` (bit d for
+    /// direction d), the first half of [`Lanes::ring_fitted`].
+    ///
+    /// # Safety
+    ///
+    /// `a` must be a site of a window that [`Lanes::fits_window`] accepted.
+    #[inline(always)]
+    pub(super) unsafe fn empty_fitted(&self, state: &State, a: u32) -> u32 {
+        debug_assert!({
+            let (x, y) = state.lattice.xy(a);
+            self.fits(state, a, x, y)
+        });
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: `fits` holds for `a` (the caller's window), and a
+            // `Lanes` exists only where the processor has AVX2.
+            unsafe { read_empty(self, state, a) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (state, a);
+            unreachable!("a `Lanes` exists only on x86-64")
+        }
+    }
+
+    /// The acceptances of the moves of the cell at site `a` into `out`
+    /// (+0.0 in the lanes not in `empty`), the second half of
+    /// [`Lanes::ring_fitted`], given its first.
+    ///
+    /// # Safety
+    ///
+    /// `a` must be a site of a window that [`Lanes::fits_window`] accepted
+    /// with `table` (`empty` may be any mask).
+    #[inline(always)]
+    pub(super) unsafe fn acceptances_fitted(
+        &self,
+        state: &State,
+        table: &[f64],
+        a: u32,
+        empty: u32,
+        out: &mut [f64; 8],
+    ) {
         debug_assert!({
             let (x, y) = state.lattice.xy(a);
             self.fits(state, a, x, y) && table.len() >= self.table_len
@@ -197,11 +217,11 @@ impl Lanes {
             // SAFETY: `fits` holds for `a` (the caller's window), the table
             // is as long as `new` checked, and a `Lanes` exists only where
             // the processor has AVX2.
-            unsafe { read_ring(self, state, table, a, out) }
+            unsafe { read_acceptances(self, state, table, a, empty, out) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let _ = (state, table, a, out);
+            let _ = (state, table, a, empty, out);
             unreachable!("a `Lanes` exists only on x86-64")
         }
     }
@@ -226,39 +246,28 @@ impl Lanes {
     }
 }
 
-/// [`Lanes::ring`] once [`Lanes::fits`] holds and `table` is at least
-/// `lanes.table_len` long: the acceptances of the ring of site `a` into
-/// `out` (lanes of occupied neighbours +0.0), the mask of the empty
-/// neighbours returned.
+/// [`Lanes::empty_fitted`] once [`Lanes::fits`] holds: the mask of the
+/// empty Moore neighbours of site `a`, bit d for direction d.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
 #[inline]
-unsafe fn read_ring(
-    lanes: &Lanes,
-    state: &State,
-    table: &[f64],
-    a: u32,
-    out: &mut [f64; 8],
-) -> u32 {
+unsafe fn read_empty(lanes: &Lanes, state: &State, a: u32) -> u32 {
     use std::arch::x86_64::*;
-    let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
+    let cells = state.clusters.site_cells();
     let l = lanes.side as usize;
     let a = a as usize;
     // The ring's three rows, four sites each from column x - 1 on: the
-    // directions of [`DIRS`] are sites 0, 1, 2 of the row above, 0 and 2 of
-    // the cell's row, 0, 1, 2 of the row below (site 1 of the cell's row is
-    // the cell). Plain loads of whole rows instead of gathers.
-    let rows = [a - l - 1, a - 1, a + l - 1];
-    // SAFETY: `fits` checked that each row's four entries lie inside both
-    // slices (three loads of four u32 and three of four u16).
-    let (occupant, key_rows) = unsafe {
-        (
-            rows.map(|r| _mm_loadu_si128(cells.as_ptr().add(r).cast())),
-            rows.map(|r| keys.as_ptr().add(r).cast::<i64>().read_unaligned()),
-        )
-    };
+    // directions of [`DIRS`](crate::model::lattice::DIRS) are sites 0, 1, 2
+    // of the row above, 0 and 2 of the cell's row, 0, 1, 2 of the row below
+    // (site 1 of the cell's row is the cell). Plain loads of whole rows.
+    // (Each row by name: `map` over the three is left as a call.)
     let none = _mm_set1_epi32(-1);
-    let [up, mid, down] = occupant.map(|row| _mm_cmpeq_epi32(row, none));
+    // SAFETY: `fits` checked that each row's four entries lie inside the
+    // slice (three loads of four u32).
+    let empty_in = |first: usize| unsafe {
+        _mm_cmpeq_epi32(_mm_loadu_si128(cells.as_ptr().add(first).cast()), none)
+    };
+    let (up, mid, down) = (empty_in(a - l - 1), empty_in(a - 1), empty_in(a + l - 1));
     // The twelve empty flags as bytes (up, mid, down, four each), the eight
     // of the ring picked in direction order, then their signs as bits.
     let flags = _mm_packs_epi16(_mm_packs_epi32(up, mid), _mm_packs_epi32(down, down));
@@ -266,7 +275,32 @@ unsafe fn read_ring(
         flags,
         _mm_setr_epi8(0, 1, 2, 4, 6, 8, 9, 10, -1, -1, -1, -1, -1, -1, -1, -1),
     );
-    let mask = _mm_movemask_epi8(ring) as u32;
+    _mm_movemask_epi8(ring) as u32
+}
+
+/// [`Lanes::acceptances_fitted`] once [`Lanes::fits`] holds and `table` is
+/// at least `lanes.table_len` long: the acceptances of the ring of site `a`
+/// into `out`, the lanes not in `empty` +0.0.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn read_acceptances(
+    lanes: &Lanes,
+    state: &State,
+    table: &[f64],
+    a: u32,
+    empty: u32,
+    out: &mut [f64; 8],
+) {
+    use std::arch::x86_64::*;
+    let keys = state.energy.keys();
+    let l = lanes.side as usize;
+    let a = a as usize;
+    // The rows of `read_empty`.
+    // SAFETY: `fits` checked that each row's four entries lie inside the
+    // slice (three loads of four u16).
+    let row = |first: usize| unsafe { keys.as_ptr().add(first).cast::<i64>().read_unaligned() };
+    let key_rows = [row(a - l - 1), row(a - 1), row(a + l - 1)];
     // The eight keys in direction order, as u16 lanes: words 0..3 of the
     // row above, 0 and 2 of the cell's, 0..3 of the row below.
     let above_mid = _mm_set_epi64x(key_rows[1], key_rows[0]);
@@ -287,7 +321,10 @@ unsafe fn read_ring(
     let base = lanes.zero + centre;
     // The lanes of the empty neighbours: bit d of the mask, spread.
     let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-    let empty = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
+    let empty = _mm256_cmpeq_epi32(
+        _mm256_and_si256(_mm256_set1_epi32(empty as i32), bits),
+        bits,
+    );
     // SAFETY (loads of eight i32 from an array of eight).
     let own = unsafe { _mm256_loadu_si256(lanes.own.as_ptr().cast()) };
     let index = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(base), own), key);
@@ -303,21 +340,26 @@ unsafe fn read_ring(
     // sequence that the processor issues one at a time: the plain loads
     // made a compaction run about 4 % faster there (same bits); on the
     // Intel machine of 2026-12-15 the two ways were even.
-    let mut at = [0i32; 8];
-    // SAFETY: a store of eight i32 into an array of eight.
+    // As u32 (every index is non-negative, `Lanes::new`), which widens to
+    // an address for free; an i32 costs a sign extension per load.
+    let mut at = [0u32; 8];
+    // SAFETY: a store of eight 32-bit lanes into an array of eight.
     unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), index) };
     let p = table.as_ptr();
     // SAFETY: every index lies inside the table (clamped keys, and the
     // bounds of `Lanes::new`).
-    let v = at.map(|i| unsafe { *p.add(i as usize) });
-    let low = _mm256_and_pd(_mm256_setr_pd(v[0], v[1], v[2], v[3]), low_empty);
-    let high = _mm256_and_pd(_mm256_setr_pd(v[4], v[5], v[6], v[7]), high_empty);
+    let load = |j: usize| unsafe { *p.add(at[j] as usize) };
+    let low = _mm256_setr_pd(load(0), load(1), load(2), load(3));
+    let high = _mm256_setr_pd(load(4), load(5), load(6), load(7));
+    let (low, high) = (
+        _mm256_and_pd(low, low_empty),
+        _mm256_and_pd(high, high_empty),
+    );
     // SAFETY: two stores of four doubles into an array of eight.
     unsafe {
         _mm256_storeu_pd(out.as_mut_ptr(), low);
         _mm256_storeu_pd(out.as_mut_ptr().add(4), high);
     }
-    mask
 }
 
 /// The sum of a ring's eight acceptances in direction order (see the module
@@ -346,24 +388,6 @@ mod tests {
     }
 
     #[test]
-    fn steps_are_the_moore_neighbours_off_the_edges() {
-        for boundary in [Boundary::Periodic, Boundary::Walls] {
-            let lattice = Lattice::new(7, boundary);
-            let lanes =
-                Lanes::new(&lattice, [0; 8], KEY_MAX, 4 * KEY_MAX as usize).expect("bounds hold");
-            for s in 0..49u32 {
-                let (x, y) = lattice.xy(s);
-                if x > 0 && y > 0 && x < 6 && y < 6 {
-                    let row = lattice.moore_row(s);
-                    for (d, &n) in row.iter().enumerate() {
-                        assert_eq!(lanes.neighbour(s, d), n, "site {s} direction {d}");
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
     fn edges_and_the_last_interior_site_are_refused() {
         let state = corner_cell();
         // Any difference of two keys is an index of this table.
@@ -371,7 +395,9 @@ mod tests {
         let lanes = Lanes::new(&state.lattice, [0; 8], 1 << 16, table.len()).expect("bounds hold");
         for s in 0..81u32 {
             let (x, y) = state.lattice.xy(s);
-            let refused = lanes.ring(&state, &table, s, x, y).is_none();
+            let refused = lanes
+                .ring_into(&state, &table, s, x, y, &mut [0.0; 8])
+                .is_none();
             let edge = x == 0 || y == 0 || x == 8 || y == 8;
             // Site (7, 7) is interior, but its row below, read four sites
             // wide from (6, 8), would end one past the last site.
@@ -437,10 +463,14 @@ mod tests {
         if Lanes::available() {
             assert!(
                 lanes
-                    .ring(&state, &vec![1.0; 2 * k + 1], 40, 4, 4)
+                    .ring_into(&state, &vec![1.0; 2 * k + 1], 40, 4, 4, &mut [0.0; 8])
                     .is_some()
             );
         }
-        assert!(lanes.ring(&state, &vec![1.0; 2 * k], 40, 4, 4).is_none());
+        assert!(
+            lanes
+                .ring_into(&state, &vec![1.0; 2 * k], 40, 4, 4, &mut [0.0; 8])
+                .is_none()
+        );
     }
 }

@@ -26,8 +26,10 @@
 //! of x (3 for `rings`, 2 for `shells`). So when a cell leaves or reaches a
 //! site, the weights of the cells within reach + 1 of it may change, and only
 //! those (any cluster): [`RollWeights::update_pair`] recomputes them in the
-//! window of a roll, [`RollWeights::update_translated`] in the bounding box
-//! of a translated cluster, each cell once. A merge changes n, hence
+//! window of a roll (only those that the roll may change, by its direction
+//! and their empty neighbours: [`Affected`]),
+//! [`RollWeights::update_translated`] in the bounding box of a translated
+//! cluster, each cell once. A merge changes n, hence
 //! p_roll(n)/n, for every cell of the merged cluster:
 //! [`RollWeights::refile_cluster`] marks them and [`RollWeights::flush`]
 //! recomputes each marked weight once (marks come in a list, sorted and
@@ -347,36 +349,88 @@ impl TileBits {
 }
 
 /// A site of a window and its cell's ring, read by the vector path
-/// ([`Lanes::ring`]): the acceptances of the moves in direction order (+0.0
+/// ([`RollWeights::ring`]): the acceptances of the moves in direction order (+0.0
 /// for occupied neighbours) and the mask of the empty neighbours.
 #[derive(Clone, Copy, Debug, Default)]
 struct Ring {
     acceptances: [f64; 8],
-    empty: u32,
+    empty: u8,
     site: u32,
 }
 
-/// The largest window, in sites, whose rings [`RollWeights::update_window`]
-/// reads in a pass of their own (a move's window has 90; the scratch is 80
-/// bytes a site).
+/// The weight of a cell of a rejection-free cluster whose factor
+/// p_roll(n)/n is `factor`, from its ring ([`RollWeights::ring`]): `factor`
+/// times [`Physics::roll_weight`] of its empty neighbours and the sum of all
+/// eight lanes in direction order, which is the sum over the empty ones bit
+/// for bit (`super::lanes`). Without an empty neighbour every lane is +0.0,
+/// so the sum is +0.0 and so is the weight (1/k is 0 at k = 0).
+#[inline(always)]
+fn ring_weight<P: Physics>(physics: &P, factor: f64, empty: u8, acceptances: &[f64; 8]) -> f64 {
+    factor * physics.roll_weight(empty.count_ones() as usize, lanes::sum(acceptances))
+}
+
+/// The most rings [`RollWeights::update_window`] reads ahead of their
+/// weights (a roll's window has at most 100 sites; a ring is 72 bytes).
 const RING_WINDOW: usize = 256;
 
-/// An entry of a window's list that names its site.
-trait Sited {
-    fn site(&self) -> u32;
+/// For each Moore direction of a roll, which cells of its window the roll
+/// may change the weight of. A weight reads the key of its cell's site,
+/// the occupancy of the cell's eight neighbours and the keys of the empty
+/// ones, and its cluster's factor p_roll(n)/n. A roll from a to b changes
+/// the occupancy of a and b and the key of exactly the sites x whose class
+/// from a differs from their class from b (the moving cell's contribution
+/// leaves the one and joins the other; `model::energy`): call them K. So
+/// the weight of a cell at x can change only when x is in K, or next to a
+/// or b, or an empty neighbour of x is in K; a factor changes only by a
+/// merge, whose cells `refile_cluster` marks for `flush`. Every other
+/// weight of the window is the tree's already, bit for bit, and is not
+/// recomputed: about 3 in 10 of a window's cells in a compaction run.
+/// (For both kernels a site next to a or b is in K or has a, empty and in
+/// K, as a neighbour; the masks name it anyway, so that the argument needs
+/// no look at the kernels.)
+#[derive(Clone, Debug)]
+struct Affected {
+    /// For each direction d, an entry per site of the window from its low
+    /// corner, at 16 (row) + column: [`Affected::ITSELF`] when the site is
+    /// in K or next to a or b, and bit e when its neighbour in direction e
+    /// is in K (a power-of-two row, so that an index is a shift and two
+    /// additions, and every index masked to 8 bits lies in the table).
+    masks: [[u16; 256]; 8],
 }
 
-impl Sited for Ring {
-    #[inline(always)]
-    fn site(&self) -> u32 {
-        self.site
-    }
-}
+impl Affected {
+    /// The bit of a site whose weight may change whatever its neighbours.
+    const ITSELF: u32 = 1 << 8;
 
-impl Sited for (u32, i32, i32) {
-    #[inline(always)]
-    fn site(&self) -> u32 {
-        self.0
+    /// The masks of rolls under `neighbourhood`, in windows of `radius`
+    /// (reach + 1) around both sites; `None` for a window wider than a row
+    /// of the masks.
+    fn new(neighbourhood: Neighbourhood, radius: i32) -> Option<Affected> {
+        if 2 * radius + 2 > 16 {
+            return None;
+        }
+        let class = |dx: i32, dy: i32| crate::model::energy::class_of(neighbourhood, dx, dy);
+        let mut masks = [[0; 256]; 8];
+        for (masks, (dx, dy)) in masks.iter_mut().zip(DIRS) {
+            // From a = (0, 0) to b = (dx, dy): K, and a site next to either.
+            let in_k = |x: i32, y: i32| class(x, y) != class(x - dx, y - dy);
+            let near = |x: i32, y: i32| {
+                (x.abs() <= 1 && y.abs() <= 1) || ((x - dx).abs() <= 1 && (y - dy).abs() <= 1)
+            };
+            let (x_lo, y_lo) = (dx.min(0) - radius, dy.min(0) - radius);
+            for (i, mask) in masks.iter_mut().enumerate() {
+                let (x, y) = (x_lo + (i % 16) as i32, y_lo + (i / 16) as i32);
+                if in_k(x, y) || near(x, y) {
+                    *mask = Self::ITSELF as u16;
+                }
+                for (e, (ex, ey)) in DIRS.iter().enumerate() {
+                    if in_k(x + ex, y + ey) {
+                        *mask |= 1 << e;
+                    }
+                }
+            }
+        }
+        Some(Affected { masks })
     }
 }
 
@@ -403,15 +457,15 @@ pub struct RollWeights {
     /// drops repeats: no per-cell mark).
     dirty: Vec<u32>,
     batch: Vec<(usize, f64)>,
-    /// Scratch of [`Self::update_window`]: the window's marked sites and
-    /// their coordinates.
-    found: Vec<(u32, i32, i32)>,
-    /// Scratch of [`Self::update_window`] off the edges: the window's
-    /// marked sites with their rings.
+    /// Scratch of [`Self::update_window`]: the window's marked sites with
+    /// their rings ([`RING_WINDOW`] entries).
     rings: Vec<Ring>,
     /// The vector path for a cell's ring, when the processor has it
     /// ([`Lanes`]: same bits as the path one neighbour at a time).
     lanes: Option<Lanes>,
+    /// Which cells of a roll's window the roll may change the weight of
+    /// (`None`: every cell of the window is recomputed).
+    affected: Option<Arc<Affected>>,
     /// Whether the policy is settled ([`Rolling::settled`]): before, no
     /// cluster rolls rejection-free and every weight is 0.
     settled: bool,
@@ -440,9 +494,9 @@ impl RollWeights {
             sites: TileBits::new(&state.lattice),
             dirty: Vec::new(),
             batch: Vec::new(),
-            found: Vec::new(),
             rings: Vec::new(),
             lanes: Lanes::detect(&state.lattice, own, zero, table_len),
+            affected: Affected::new(state.params.neighbourhood, energy.reach() + 1).map(Arc::new),
             settled: false,
         };
         if settled {
@@ -520,13 +574,6 @@ impl RollWeights {
     }
 
     /// [`Self::site_weight`] of site `a` at coordinates (`x`, `y`).
-    ///
-    /// The vector path has no early exit, with the same bits: an interior
-    /// cell's ring has no empty lane, every lane holds +0.0, and
-    /// `roll_weight(0, +0.0)` is +0.0 (its 1/k is 0 at k = 0), so the weight
-    /// is factor * +0.0 = +0.0, what the exits below return. A cell of a
-    /// compact cluster is interior about as often as not, a branch the
-    /// processor would often mispredict in the window pass.
     #[inline(always)]
     fn site_weight_xy<P: Physics>(
         &self,
@@ -537,60 +584,47 @@ impl RollWeights {
         x: i32,
         y: i32,
     ) -> f64 {
-        let ring = self
-            .lanes
-            .as_ref()
-            .and_then(|lanes| lanes.ring_sum(state, &self.table.values, a, x, y));
-        if let Some((empty, sum)) = ring {
-            return factor * physics.roll_weight(empty, sum);
-        }
-        // Eight occupied Moore neighbours (read from the energy field's
-        // counts in one load): no target, weight 0, without the ring scan.
-        if state.energy.moore_count(a) == 8 {
-            return 0.0;
-        }
-        let ring = state.lattice.moore_row_xy(a, x, y);
-        let (empty, sum) = self.acceptances(state, a, ring, |_, _| {});
-        if empty == 0 {
-            return 0.0;
-        }
-        factor * physics.roll_weight(empty, sum)
+        let mut acceptances = [0.0; 8];
+        let empty = self.ring(state, a, x, y, &mut acceptances);
+        ring_weight(physics, factor, empty as u8, &acceptances)
     }
 
-    /// The number of empty neighbours of the cell at site `a` (whose Moore
-    /// neighbours are `ring`) and the sum of the acceptances of the moves to
-    /// them, in direction order; `each` sees every (target, acceptance).
-    #[inline]
-    fn acceptances(
-        &self,
-        state: &State,
-        a: u32,
-        ring: [u32; 8],
-        mut each: impl FnMut(u32, f64),
-    ) -> (usize, f64) {
+    /// The ring of the cell at site `a` = (`x`, `y`): the acceptance of its
+    /// move to each Moore neighbour in [`DIRS`] order into `out` (+0.0 for
+    /// an occupied neighbour or a wall), the mask of the empty neighbours
+    /// returned (bit d for direction d). By the vector path where it takes
+    /// the site, else one neighbour at a time, with the same bits.
+    ///
+    /// Every lane is read, with no exit for a cell without an empty
+    /// neighbour: its lanes all hold +0.0 and its weight comes out +0.0
+    /// ([`ring_weight`]), and a cell of a compact cluster is interior about
+    /// as often as not, a branch the processor would often mispredict in
+    /// the window pass.
+    #[inline(always)]
+    fn ring(&self, state: &State, a: u32, x: i32, y: i32, out: &mut [f64; 8]) -> u32 {
+        let table = &self.table.values;
+        match self.lanes.as_ref() {
+            Some(lanes) => lanes.ring_into(state, table, a, x, y, out),
+            None => None,
+        }
+        .unwrap_or_else(|| self.ring_scalar(state, a, x, y, out))
+    }
+
+    /// [`Self::ring`] one neighbour at a time.
+    #[inline(never)]
+    fn ring_scalar(&self, state: &State, a: u32, x: i32, y: i32, out: &mut [f64; 8]) -> u32 {
         let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
         let at_cell = i32::from(keys[a as usize]);
+        let ring = state.lattice.moore_row_xy(a, x, y);
         let mut empty = 0;
-        let mut sum = 0.0;
-        for (&s, &own) in ring.iter().zip(&self.own) {
-            if s == NO_SITE || cells[s as usize] != NONE {
-                continue;
+        for (d, ((&s, &own), out)) in ring.iter().zip(&self.own).zip(out).enumerate() {
+            *out = 0.0;
+            if s != NO_SITE && cells[s as usize] == NONE {
+                *out = self.table.get(at_cell, i32::from(keys[s as usize]), own);
+                empty |= 1 << d;
             }
-            let acc = self.table.get(at_cell, i32::from(keys[s as usize]), own);
-            empty += 1;
-            sum += acc;
-            each(s, acc);
         }
-        (empty, sum)
-    }
-
-    /// [`Lanes::ring`] of the cell at site `a` = (`x`, `y`), when the
-    /// vector path is available and takes the site.
-    #[inline]
-    fn ring_lanes(&self, state: &State, a: u32, x: i32, y: i32) -> Option<([f64; 8], u32)> {
-        self.lanes
-            .as_ref()?
-            .ring(state, &self.table.values, a, x, y)
+        empty
     }
 
     /// The cell that [`RollWeights::pick`] would choose at `u` now (a hint
@@ -604,29 +638,20 @@ impl RollWeights {
     /// cell by its weight, then its target by acceptance (one more draw).
     pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<(u32, u32)> {
         let c = self.tree.find(u)? as u32;
-        let mut targets = [(0u32, 0.0f64); 8];
-        let mut k = 0;
         let a = state.clusters.site_of(c);
         let (x, y) = state.lattice.xy(a);
-        let sum = match (self.lanes, self.ring_lanes(state, a, x, y)) {
-            (Some(lanes), Some((acc, mask))) => {
-                for (d, &acc) in acc.iter().enumerate() {
-                    if mask & (1 << d) != 0 {
-                        targets[k] = (lanes.neighbour(a, d), acc);
-                        k += 1;
-                    }
-                }
-                lanes::sum(&acc)
+        let mut acceptances = [0.0; 8];
+        let empty = self.ring(state, a, x, y, &mut acceptances);
+        let ring = state.lattice.moore_row_xy(a, x, y);
+        let mut targets = [(0u32, 0.0f64); 8];
+        let mut k = 0;
+        for (d, (&s, &acc)) in ring.iter().zip(&acceptances).enumerate() {
+            if empty & (1 << d) != 0 {
+                targets[k] = (s, acc);
+                k += 1;
             }
-            _ => {
-                let ring = state.lattice.moore_row_xy(a, x, y);
-                let (_, sum) = self.acceptances(state, a, ring, |s, acc| {
-                    targets[k] = (s, acc);
-                    k += 1;
-                });
-                sum
-            }
-        };
+        }
+        let sum = lanes::sum(&acceptances);
         let mut v = rng.random::<f64>() * sum;
         let targets = &targets[..k];
         // Rounding can leave v just past the last acceptance: the last
@@ -646,17 +671,30 @@ impl RollWeights {
     /// (neighbours or equal): its corners, unwrapped, as (x_lo, x_hi, y_lo,
     /// y_hi).
     fn window(&self, lattice: &crate::model::lattice::Lattice, a: u32, b: u32) -> [i32; 4] {
+        self.move_window(lattice, a, b).0
+    }
+
+    /// [`Self::window`], and the direction from `a` to `b` in [`DIRS`]
+    /// (`None` when they are the same site).
+    #[inline]
+    fn move_window(
+        &self,
+        lattice: &crate::model::lattice::Lattice,
+        a: u32,
+        b: u32,
+    ) -> ([i32; 4], Option<usize>) {
         let r = self.radius;
         let (ax, ay) = lattice.xy(a);
         // Displacement of b from a, minimal image (|d| <= 1 across a
         // periodic seam too).
         let (dx, dy) = lattice.delta_xy((ax, ay), lattice.xy(b));
-        [
+        let window = [
             ax + dx.min(0) - r,
             ax + dx.max(0) + r,
             ay + dy.min(0) - r,
             ay + dy.max(0) + r,
-        ]
+        ];
+        (window, DIRS.iter().position(|&d| d == (dx, dy)))
     }
 
     /// Recomputes now the weight of every cell of a rejection-free cluster
@@ -672,31 +710,34 @@ impl RollWeights {
         a: u32,
         b: u32,
     ) {
-        let window = self.window(&state.lattice, a, b);
-        self.update_window::<P, R>(state, physics, window);
+        let (window, dir) = self.move_window(&state.lattice, a, b);
+        self.update_window::<P, R>(state, physics, window, dir);
     }
 
     /// Recomputes now the weight of every cell of a rejection-free cluster
     /// in the window of unwrapped columns `x_lo..=x_hi` and rows
     /// `y_lo..=y_hi`, each met once; on a lattice narrower than the window,
     /// which would meet cells twice, it marks them instead, for `flush`.
+    /// `roll`: the direction of the roll whose window it is, if it is one
+    /// (then only the cells whose weight it may change: [`Affected`]).
     fn update_window<P: Physics, R: Rolling>(
         &mut self,
         state: &State,
         physics: &P,
         window: [i32; 4],
+        roll: Option<usize>,
     ) {
         if self.lanes.is_some() {
             // SAFETY: a `Lanes` exists only where the processor has AVX2.
-            unsafe { self.update_window_avx2::<P, R>(state, physics, window) }
+            unsafe { self.update_window_avx2::<P, R>(state, physics, window, roll) }
         } else {
-            self.update_window_in::<P, R>(state, physics, window)
+            self.update_window_in::<P, R>(state, physics, window, roll)
         }
     }
 
     /// [`Self::update_window`] compiled for AVX2, so that the whole pass is
-    /// one body: the window's weights, the rings' table reads (`Lanes::ring`
-    /// and `read_ring` are inlined into it) and the tree's updates. Compiled
+    /// one body: the window's weights, the rings' table reads (the vector
+    /// path of `super::lanes` is inlined into it) and the tree's updates. Compiled
     /// without AVX2, the vector ring was a call of its own, and so was each
     /// site's weight, a closure (11 % fewer instructions and about 5 % less
     /// time in a compaction run, measured); only called where the processor
@@ -707,8 +748,9 @@ impl RollWeights {
         state: &State,
         physics: &P,
         window: [i32; 4],
+        roll: Option<usize>,
     ) {
-        self.update_window_in::<P, R>(state, physics, window)
+        self.update_window_in::<P, R>(state, physics, window, roll)
     }
 
     /// The body of [`Self::update_window`].
@@ -718,67 +760,46 @@ impl RollWeights {
         state: &State,
         physics: &P,
         window: [i32; 4],
+        roll: Option<usize>,
     ) {
         let l = state.lattice.side() as i32;
         if window[1] - window[0] + 1 >= l || window[3] - window[2] + 1 >= l {
             self.touch_rect(state, window);
             return;
         }
-        let periodic = state.lattice.boundary() == Boundary::Periodic;
         // Grown in `weigh`, never cleared (no fill per window).
         let mut changed = std::mem::take(&mut self.batch);
-        let table = &self.table.values;
-        // Three passes, so that the weights, the costly part (dependent
-        // loads and table reads), have no branch on the data between them and
-        // the processor can overlap several cells: the window's marked
-        // sites first (the branches of the tile bits), then every weight,
-        // then the ones that changed into the tree. A window off every edge
-        // (the common case) reads each ring by the vector path with no
-        // test per cell, in the first pass, so that the table reads of
-        // several cells are in flight at once, ahead of the sums.
-        // (A translated cluster's box larger than `RING_WINDOW` sites takes
-        // the other way, so that the rings' scratch stays small.)
-        let area = ((window[1] - window[0] + 1) * (window[3] - window[2] + 1)) as usize;
-        let lanes = self
-            .lanes
-            .filter(|lanes| area <= RING_WINDOW && lanes.fits_window(state, table, window));
-        let k = match lanes {
-            Some(lanes) => {
-                let mut rings = std::mem::take(&mut self.rings);
-                if rings.len() < area {
-                    rings.resize(area, Ring::default());
+        let mut rings = std::mem::take(&mut self.rings);
+        if rings.len() < RING_WINDOW {
+            rings.resize(RING_WINDOW, Ring::default());
+        }
+        // In parts of at most `RING_WINDOW` sites (one for a roll's window;
+        // the boxes of large translated clusters take several), each cell
+        // in one of them.
+        let [x_lo, x_hi, y_lo, y_hi] = window;
+        let area = ((x_hi - x_lo + 1) * (y_hi - y_lo + 1)) as usize;
+        let k = if area <= RING_WINDOW {
+            let n = self.read_rings(state, window, roll, &mut rings);
+            self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, 0)
+        } else {
+            let columns = (x_hi - x_lo + 1).min(RING_WINDOW as i32);
+            let rows = (RING_WINDOW as i32 / columns).max(1);
+            let mut k = 0;
+            for y0 in (y_lo..=y_hi).step_by(rows as usize) {
+                for x0 in (x_lo..=x_hi).step_by(columns as usize) {
+                    let part = [
+                        x0,
+                        (x0 + columns - 1).min(x_hi),
+                        y0,
+                        (y0 + rows - 1).min(y_hi),
+                    ];
+                    let n = self.read_rings(state, part, None, &mut rings);
+                    k = self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, k);
                 }
-                let mut n = 0;
-                self.sites.for_each_in(window, periodic, |s, _, _| {
-                    let ring = &mut rings[n];
-                    ring.site = s;
-                    // SAFETY: `s` is a site of the window `fits_window`
-                    // accepted, with this table.
-                    ring.empty =
-                        unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) };
-                    n += 1;
-                });
-                let k =
-                    self.weigh::<P, R, _>(state, physics, &rings[..n], &mut changed, |f, ring| {
-                        let empty = ring.empty.count_ones() as usize;
-                        f * physics.roll_weight(empty, lanes::sum(&ring.acceptances))
-                    });
-                self.rings = rings;
-                k
             }
-            None => {
-                let mut found = std::mem::take(&mut self.found);
-                found.clear();
-                self.sites
-                    .for_each_in(window, periodic, |s, x, y| found.push((s, x, y)));
-                let k =
-                    self.weigh::<P, R, _>(state, physics, &found, &mut changed, |f, &(s, x, y)| {
-                        self.site_weight_xy(state, physics, f, s, x, y)
-                    });
-                self.found = found;
-                k
-            }
+            k
         };
+        self.rings = rings;
         // The top of the tree once for the window, not once per weight.
         for &(c, w) in &changed[..k] {
             self.tree.set_below_top(c, w);
@@ -789,45 +810,122 @@ impl RollWeights {
         self.batch = changed;
     }
 
-    /// The middle pass of [`Self::update_window`]: the weight of the cell
-    /// at each of `sites` (`weight(factor, entry)` for a cell of a
-    /// rejection-free cluster, whose factor p_roll(n)/n it is given, 0 for
-    /// others) into `changed`, in order, of which the first k returned are
-    /// the ones that differ from the tree's.
+    /// The first pass of [`Self::update_window`], over a part of it of at
+    /// most `rings.len()` sites: the rings of its marked sites into `rings`
+    /// (of those a roll in direction `roll` may change, for a roll's
+    /// window); returns how many.
+    ///
+    /// Two passes, so that the weights, the costly part (dependent loads
+    /// and table reads), have no branch on the data between them and the
+    /// processor can overlap several cells: the rings first, as the tile
+    /// bits are walked, then the weights and the comparison with the tree
+    /// ([`Self::weigh`]). A part off every edge (the common case) reads each
+    /// ring by the vector path with no test per cell, so that the table
+    /// reads of several cells are in flight at once, ahead of the sums; any
+    /// other part tests each cell ([`Self::ring`]).
     #[inline(always)]
-    fn weigh<P: Physics, R: Rolling, T: Sited>(
+    fn read_rings(
+        &self,
+        state: &State,
+        part: [i32; 4],
+        roll: Option<usize>,
+        rings: &mut [Ring],
+    ) -> usize {
+        let periodic = state.lattice.boundary() == Boundary::Periodic;
+        let table = &self.table.values;
+        let mut n = 0;
+        let affected = roll.and_then(|dir| Some(&self.affected.as_ref()?.masks[dir]));
+        match (
+            self.lanes
+                .filter(|lanes| lanes.fits_window(state, table, part)),
+            affected,
+        ) {
+            // The window of a roll: only the cells whose weight the roll
+            // may change ([`Affected`]), each kept or not by its mask of
+            // empty neighbours, without a branch; then their acceptances.
+            (Some(lanes), Some(masks)) => {
+                // Off every edge the coordinates are unwrapped: (x, y) lies
+                // in the window, whose low corner is the masks' origin.
+                let origin = 16 * part[2] + part[0];
+                self.sites.for_each_in(part, periodic, |s, x, y| {
+                    // SAFETY: `s` is a site of the window `fits_window`
+                    // accepted.
+                    let empty = unsafe { lanes.empty_fitted(state, s) };
+                    let mask = masks[((16 * y + x - origin) & 255) as usize];
+                    let ring = &mut rings[n];
+                    ring.site = s;
+                    ring.empty = empty as u8;
+                    n += usize::from(u32::from(mask) & (Affected::ITSELF | empty) != 0);
+                });
+                for ring in &mut rings[..n] {
+                    // SAFETY: as above, with this table.
+                    unsafe {
+                        lanes.acceptances_fitted(
+                            state,
+                            table,
+                            ring.site,
+                            u32::from(ring.empty),
+                            &mut ring.acceptances,
+                        )
+                    };
+                }
+            }
+            (Some(lanes), None) => self.sites.for_each_in(part, periodic, |s, _, _| {
+                let ring = &mut rings[n];
+                ring.site = s;
+                // SAFETY: `s` is a site of the window `fits_window`
+                // accepted, with this table.
+                ring.empty =
+                    unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) } as u8;
+                n += 1;
+            }),
+            (None, _) => self.sites.for_each_in(part, periodic, |s, x, y| {
+                let ring = &mut rings[n];
+                ring.site = s;
+                ring.empty = self.ring(state, s, x, y, &mut ring.acceptances) as u8;
+                n += 1;
+            }),
+        }
+        n
+    }
+
+    /// The second pass of [`Self::update_window`]: the weight of the cell
+    /// at each of `rings` (of a rejection-free cluster, from its ring; 0 for
+    /// others) into `changed` from entry `start` on, in order; returns
+    /// `start` plus the number of them that differ from the tree's, which
+    /// come first.
+    #[inline(always)]
+    fn weigh<P: Physics, R: Rolling>(
         &self,
         state: &State,
         physics: &P,
-        sites: &[T],
+        rings: &[Ring],
         changed: &mut Vec<(usize, f64)>,
-        weight: impl Fn(f64, &T) -> f64,
+        start: usize,
     ) -> usize {
         // Grown, never cleared: every entry read is written first.
-        if changed.len() < sites.len() {
-            changed.resize(sites.len(), (0, 0.0));
+        if changed.len() < start + rings.len() {
+            changed.resize(start + rings.len(), (0, 0.0));
         }
         let clusters = &state.clusters;
         let cells = clusters.site_cells();
-        let mut k = 0;
+        let mut k = start;
         // Neighbouring cells often share a cluster: the factor of the last
-        // one is kept.
-        let mut last: Option<(u32, Option<f64>)> = None;
-        for entry in sites {
-            let c = cells[entry.site() as usize];
+        // one is kept, 0 for a cluster that rolls by attempts (whose
+        // weights are then 0 * a finite non-negative number, +0.0, as they
+        // must be: no branch).
+        let (mut last, mut f) = (NONE, 0.0);
+        for ring in rings {
+            let c = cells[ring.site as usize];
             let id = clusters.cluster_of(c);
-            let f = match last {
-                Some((last_id, f)) if last_id == id => f,
-                _ => {
-                    let f = self.factor::<P, R>(physics, clusters.size(id));
-                    last = Some((id, f));
-                    f
-                }
-            };
-            let w = match f {
-                Some(f) => weight(f, entry),
-                None => 0.0,
-            };
+            if id != last {
+                (last, f) = (
+                    id,
+                    self.factor::<P, R>(physics, clusters.size(id))
+                        .unwrap_or(0.0),
+                );
+            }
+            let w = ring_weight(physics, f, ring.empty, &ring.acceptances);
             // Written always, kept when it changed: no branch.
             changed[k] = (c as usize, w);
             k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
@@ -889,7 +987,7 @@ impl RollWeights {
         // the lattice: then the per-cell windows decide.
         let r = self.radius + 1;
         if 2 * (x1 - x0) < l && 2 * (y1 - y0) < l {
-            self.update_window::<P, R>(state, physics, [x0 - r, x1 + r, y0 - r, y1 + r]);
+            self.update_window::<P, R>(state, physics, [x0 - r, x1 + r, y0 - r, y1 + r], None);
             return;
         }
         for &c in moved {
@@ -1069,7 +1167,11 @@ mod tests {
             let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
             for a in 0..state.lattice.sites() as u32 {
                 let (x, y) = state.lattice.xy(a);
-                let Some((acc, mask)) = w.ring_lanes(state, a, x, y) else {
+                let mut acc = [0.0; 8];
+                let Some(mask) = w
+                    .lanes
+                    .and_then(|lanes| lanes.ring_into(state, &w.table.values, a, x, y, &mut acc))
+                else {
                     continue;
                 };
                 compared += 1;
@@ -1088,14 +1190,15 @@ mod tests {
                     };
                     assert_eq!(acc[d].to_bits(), want.to_bits(), "site {a} direction {d}");
                 }
-                let (empty, sum) = w.acceptances(state, a, ring, |_, _| {});
-                assert_eq!(mask.count_ones() as usize, empty);
+                let mut one_at_a_time = [f64::NAN; 8];
+                assert_eq!(w.ring_scalar(state, a, x, y, &mut one_at_a_time), mask);
+                assert_eq!(one_at_a_time.map(f64::to_bits), acc.map(f64::to_bits));
+                // The sum of all eight lanes is the sum over the empty
+                // neighbours in direction order.
+                let sum = (0..8)
+                    .filter(|d| mask & (1 << d) != 0)
+                    .fold(0.0, |sum, d| sum + acc[d]);
                 assert_eq!(lanes::sum(&acc).to_bits(), sum.to_bits(), "site {a}");
-                let ring_sum = w.lanes.unwrap().ring_sum(state, &w.table.values, a, x, y);
-                assert_eq!(
-                    ring_sum.map(|(k, s)| (k, s.to_bits())),
-                    Some((empty, sum.to_bits()))
-                );
             }
         });
         // Without AVX2 there is nothing to compare; with it, every interior
@@ -1146,5 +1249,105 @@ mod tests {
                 );
             }
         });
+    }
+
+    /// Rolls on `boundary` and `neighbourhood`, on a lattice wide enough
+    /// for windows off the edges, each followed by the window pass of the
+    /// engine (`leave`, `reach`, `update_pair`), and the weights checked
+    /// against a recomputation after each; `corrupt` edits the masks of
+    /// [`Affected`] first. Rolls that merge rebuild the weights (the engine
+    /// recomputes a merged cluster whole, by `flush`). Returns the check's
+    /// first failure, and the number of rolls checked.
+    fn rolls_checked(
+        neighbourhood: Neighbourhood,
+        boundary: Boundary,
+        corrupt: impl Fn(&mut Affected),
+    ) -> (Result<(), InvariantError>, usize) {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(31);
+        let l = 24;
+        let lattice = Lattice::new(l, boundary);
+        let sites: Vec<u32> = (0..(l * l) as u32)
+            .filter(|_| rng.random_bool(0.3))
+            .collect();
+        let params = Params {
+            l,
+            n0: sites.len(),
+            eps: [3.0, 1.5, -0.7],
+            neighbourhood,
+            boundary,
+            n_c: CriticalSize::Infinite,
+            ..Params::default()
+        };
+        let mut state = State::from_sites(params, lattice, &sites);
+        let physics = Model::new(&state.params);
+        let build = |state: &State| {
+            let mut w = RollWeights::build::<Model, AllRolling>(state, &physics, true);
+            corrupt(Arc::make_mut(
+                w.affected.as_mut().expect("masks for this reach"),
+            ));
+            w
+        };
+        let mut w = build(&state);
+        let mut checked = 0;
+        for _ in 0..2000 {
+            let cell = rng.random_range(0..state.clusters.cells() as u32);
+            let from = state.clusters.site_of(cell);
+            let Some(to) = state.lattice.neighbour(from, rng.random_range(0..8)) else {
+                continue;
+            };
+            if state.clusters.cell_at(to).is_some() {
+                continue;
+            }
+            let id = state.clusters.cluster_of(cell);
+            // Only clusters that roll (a roll of one that cannot is no
+            // event of the model).
+            if !w.weighted::<Model, AllRolling>(&physics, state.clusters.size(id)) {
+                continue;
+            }
+            let action = crate::model::rules::perform_roll_to(&mut state, &physics, id, cell, to);
+            if !action.changed() {
+                continue;
+            }
+            if !action.merge.absorbed.is_empty() {
+                w = build(&state);
+                continue;
+            }
+            w.leave(from);
+            w.reach(to);
+            w.update_pair::<Model, AllRolling>(&state, &physics, from, to);
+            checked += 1;
+            if let Err(e) = w.check::<Model, AllRolling>(&state, &physics) {
+                return (Err(e), checked);
+            }
+        }
+        (Ok(()), checked)
+    }
+
+    /// The window pass of a roll recomputes only the cells that its masks
+    /// name ([`Affected`]), and every weight stays exact, bit for bit, on
+    /// both boundaries and neighbourhoods. The control: masks that forget
+    /// the cells that see the roll only through an empty neighbour's key
+    /// leave some weight stale, which the same check finds.
+    #[test]
+    fn a_roll_recomputes_every_weight_it_changes() {
+        for neighbourhood in [Neighbourhood::Rings, Neighbourhood::Shells] {
+            for boundary in [Boundary::Periodic, Boundary::Walls] {
+                let (exact, checked) = rolls_checked(neighbourhood, boundary, |_| {});
+                assert_eq!(exact, Ok(()), "{neighbourhood:?} {boundary:?}");
+                assert!(checked > 300, "{checked} rolls checked");
+                if Lanes::available() {
+                    let forget = |a: &mut Affected| {
+                        for mask in a.masks.iter_mut().flatten() {
+                            *mask &= Affected::ITSELF as u16;
+                        }
+                    };
+                    let (stale, _) = rolls_checked(neighbourhood, boundary, forget);
+                    assert!(
+                        stale.is_err(),
+                        "{neighbourhood:?} {boundary:?}: no stale weight"
+                    );
+                }
+            }
+        }
     }
 }
