@@ -317,31 +317,35 @@ impl TileBits {
         let xs = self.ranges(x_lo, x_hi, periodic);
         let ys = self.ranges(y_lo, y_hi, periodic);
         for &(y0, y1) in &ys {
-            if y0 > y1 {
-                continue;
+            for &(x0, x1) in &xs {
+                if y0 <= y1 && x0 <= x1 {
+                    self.for_each_in_range([x0, x1, y0, y1], &mut f);
+                }
             }
-            for ty in y0 / 8..=y1 / 8 {
-                // Rows of this tile inside y0..=y1, as a mask of whole bytes.
-                let r0 = y0.max(ty * 8) - ty * 8;
-                let r1 = y1.min(ty * 8 + 7) - ty * 8;
-                let rows = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
-                for &(x0, x1) in &xs {
-                    if x0 > x1 {
-                        continue;
-                    }
-                    for tx in x0 / 8..=x1 / 8 {
-                        let c0 = x0.max(tx * 8) - tx * 8;
-                        let c1 = x1.min(tx * 8 + 7) - tx * 8;
-                        let columns =
-                            ((0xFFu64 << c0) & (0xFFu64 >> (7 - c1))) * 0x0101_0101_0101_0101;
-                        let mut bits = self.words[ty * self.tiles_per_row + tx] & rows & columns;
-                        while bits != 0 {
-                            let b = bits.trailing_zeros() as usize;
-                            let (y, x) = (ty * 8 + b / 8, tx * 8 + b % 8);
-                            f((y * self.side + x) as u32, x as i32, y as i32);
-                            bits &= bits - 1;
-                        }
-                    }
+        }
+    }
+
+    /// [`TileBits::for_each_in`] of a window that lies on the lattice
+    /// (`x_lo..=x_hi` and `y_lo..=y_hi` within `0..side`, nothing to wrap or
+    /// clip), such as one that `Lanes::fits_window` accepted.
+    #[inline(always)]
+    fn for_each_in_range(&self, [x0, x1, y0, y1]: [usize; 4], mut f: impl FnMut(u32, i32, i32)) {
+        debug_assert!(x0 <= x1 && x1 < self.side && y0 <= y1 && y1 < self.side);
+        for ty in y0 / 8..=y1 / 8 {
+            // Rows of this tile inside y0..=y1, as a mask of whole bytes.
+            let r0 = y0.max(ty * 8) - ty * 8;
+            let r1 = y1.min(ty * 8 + 7) - ty * 8;
+            let rows = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
+            for tx in x0 / 8..=x1 / 8 {
+                let c0 = x0.max(tx * 8) - tx * 8;
+                let c1 = x1.min(tx * 8 + 7) - tx * 8;
+                let columns = ((0xFFu64 << c0) & (0xFFu64 >> (7 - c1))) * 0x0101_0101_0101_0101;
+                let mut bits = self.words[ty * self.tiles_per_row + tx] & rows & columns;
+                while bits != 0 {
+                    let b = bits.trailing_zeros() as usize;
+                    let (y, x) = (ty * 8 + b / 8, tx * 8 + b % 8);
+                    f((y * self.side + x) as u32, x as i32, y as i32);
+                    bits &= bits - 1;
                 }
             }
         }
@@ -835,6 +839,8 @@ impl RollWeights {
         let table = &self.table.values;
         let mut n = 0;
         let affected = roll.and_then(|dir| Some(&self.affected.as_ref()?.masks[dir]));
+        // A window off the edges lies on the lattice (its corners fit).
+        let on_lattice = part.map(|v| v as usize);
         match (
             self.lanes
                 .filter(|lanes| lanes.fits_window(state, table, part)),
@@ -847,7 +853,7 @@ impl RollWeights {
                 // Off every edge the coordinates are unwrapped: (x, y) lies
                 // in the window, whose low corner is the masks' origin.
                 let origin = 16 * part[2] + part[0];
-                self.sites.for_each_in(part, periodic, |s, x, y| {
+                self.sites.for_each_in_range(on_lattice, |s, x, y| {
                     // SAFETY: `s` is a site of the window `fits_window`
                     // accepted.
                     let empty = unsafe { lanes.empty_fitted(state, s) };
@@ -870,7 +876,7 @@ impl RollWeights {
                     };
                 }
             }
-            (Some(lanes), None) => self.sites.for_each_in(part, periodic, |s, _, _| {
+            (Some(lanes), None) => self.sites.for_each_in_range(on_lattice, |s, _, _| {
                 let ring = &mut rings[n];
                 ring.site = s;
                 // SAFETY: `s` is a site of the window `fits_window`
