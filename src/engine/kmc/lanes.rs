@@ -89,9 +89,10 @@ impl Lanes {
     }
 
     /// For the cell at site `a` = (`x`, `y`) of `state`: the acceptance of
-    /// its move to each Moore neighbour in [`DIRS`](crate::model::lattice::DIRS) order, read from
-    /// `table`, into `out` (+0.0 for an occupied neighbour), and the mask of
-    /// the empty neighbours (bit d for direction d). `None` for a site on an
+    /// its move to each Moore neighbour in the order of
+    /// [`DIRS`](crate::model::lattice::DIRS), read from `table`, into `out`
+    /// (+0.0 for an occupied neighbour), and the mask of the empty
+    /// neighbours (bit d for direction d). `None` for a site on an
     /// edge, for the last interior site (its row below can not be read four
     /// sites wide), or for a table shorter than the one the path was made
     /// for (then the caller reads the ring one neighbour at a time).

@@ -27,7 +27,7 @@
 //! site, the weights of the cells within reach + 1 of it may change, and only
 //! those (any cluster): [`RollWeights::update_pair`] recomputes them in the
 //! window of a roll (only those that the roll may change, by its direction
-//! and their empty neighbours: [`Affected`]),
+//! and their empty neighbours: `Affected`),
 //! [`RollWeights::update_translated`] in the bounding box of a translated
 //! cluster, each cell once. A merge changes n, hence
 //! p_roll(n)/n, for every cell of the merged cluster:
@@ -352,9 +352,9 @@ impl TileBits {
     }
 }
 
-/// A site of a window and its cell's ring, read by the vector path
-/// ([`RollWeights::ring`]): the acceptances of the moves in direction order (+0.0
-/// for occupied neighbours) and the mask of the empty neighbours.
+/// A site of a window and its cell's ring ([`RollWeights::ring`]): the
+/// acceptances of the moves in direction order (+0.0 for occupied
+/// neighbours) and the mask of the empty neighbours.
 #[derive(Clone, Copy, Debug, Default)]
 struct Ring {
     acceptances: [f64; 8],
@@ -741,11 +741,11 @@ impl RollWeights {
 
     /// [`Self::update_window`] compiled for AVX2, so that the whole pass is
     /// one body: the window's weights, the rings' table reads (the vector
-    /// path of `super::lanes` is inlined into it) and the tree's updates. Compiled
-    /// without AVX2, the vector ring was a call of its own, and so was each
-    /// site's weight, a closure (11 % fewer instructions and about 5 % less
-    /// time in a compaction run, measured); only called where the processor
-    /// has it.
+    /// path of `super::lanes` is inlined into it) and the tree's updates.
+    /// Compiled without AVX2, the vector ring was a call of its own, and so
+    /// was each site's weight, a closure (11 % fewer instructions and about
+    /// 5 % less time in a compaction run, measured); only called where the
+    /// processor has it.
     #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,popcnt"))]
     unsafe fn update_window_avx2<P: Physics, R: Rolling>(
         &mut self,
