@@ -184,15 +184,13 @@ impl Lattice {
     /// [`Lattice::offset`].
     #[inline(never)]
     fn edge_row(&self, x: i32, y: i32) -> [u32; 8] {
-        let fold = |v: i32| self.fold(v);
-        let columns = [fold(x - 1), fold(x), fold(x + 1)];
-        let row = |v: i32| fold(v).map(|ny| ny as usize * self.l);
-        let rows = [row(y - 1), row(y), row(y + 1)];
+        let columns = [x - 1, x, x + 1].map(|v| self.fold(v));
+        let rows = [y - 1, y, y + 1].map(|v| self.fold(v));
         // A loop, not `DIRS.map`, which the compiler left as a call.
         let mut ring = [NO_SITE; 8];
         for (n, &(dx, dy)) in ring.iter_mut().zip(&DIRS) {
-            if let (Some(nx), Some(row)) = (columns[(dx + 1) as usize], rows[(dy + 1) as usize]) {
-                *n = (row + nx as usize) as u32;
+            if let (Some(nx), Some(ny)) = (columns[(dx + 1) as usize], rows[(dy + 1) as usize]) {
+                *n = self.site(nx, ny);
             }
         }
         ring

@@ -107,7 +107,7 @@ impl Lanes {
         x: i32,
         y: i32,
         out: &mut [f64; 8],
-    ) -> Option<u32> {
+    ) -> Option<u8> {
         if !self.fits(state, a, x, y) || table.len() < self.table_len {
             return None;
         }
@@ -158,7 +158,7 @@ impl Lanes {
         table: &[f64],
         a: u32,
         out: &mut [f64; 8],
-    ) -> u32 {
+    ) -> u8 {
         // SAFETY: the caller's (the same conditions).
         unsafe {
             let empty = self.empty_fitted(state, a);
@@ -174,7 +174,7 @@ impl Lanes {
     ///
     /// `a` must be a site of a window that [`Lanes::fits_window`] accepted.
     #[inline(always)]
-    pub(super) unsafe fn empty_fitted(&self, state: &State, a: u32) -> u32 {
+    pub(super) unsafe fn empty_fitted(&self, state: &State, a: u32) -> u8 {
         debug_assert!({
             let (x, y) = state.lattice.xy(a);
             self.fits(state, a, x, y)
@@ -206,7 +206,7 @@ impl Lanes {
         state: &State,
         table: &[f64],
         a: u32,
-        empty: u32,
+        empty: u8,
         out: &mut [f64; 8],
     ) {
         debug_assert!({
@@ -252,7 +252,7 @@ impl Lanes {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
 #[inline]
-unsafe fn read_empty(lanes: &Lanes, state: &State, a: u32) -> u32 {
+unsafe fn read_empty(lanes: &Lanes, state: &State, a: u32) -> u8 {
     use std::arch::x86_64::*;
     let cells = state.clusters.site_cells();
     let l = lanes.side as usize;
@@ -276,7 +276,8 @@ unsafe fn read_empty(lanes: &Lanes, state: &State, a: u32) -> u32 {
         flags,
         _mm_setr_epi8(0, 1, 2, 4, 6, 8, 9, 10, -1, -1, -1, -1, -1, -1, -1, -1),
     );
-    _mm_movemask_epi8(ring) as u32
+    // The eight bytes past the ring are 0: the mask fits in a byte.
+    _mm_movemask_epi8(ring) as u8
 }
 
 /// [`Lanes::acceptances_fitted`] once [`Lanes::fits`] holds and `table` is
@@ -290,7 +291,7 @@ unsafe fn read_acceptances(
     state: &State,
     table: &[f64],
     a: u32,
-    empty: u32,
+    empty: u8,
     out: &mut [f64; 8],
 ) {
     use std::arch::x86_64::*;
@@ -323,7 +324,7 @@ unsafe fn read_acceptances(
     // The lanes of the empty neighbours: bit d of the mask, spread.
     let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
     let empty = _mm256_cmpeq_epi32(
-        _mm256_and_si256(_mm256_set1_epi32(empty as i32), bits),
+        _mm256_and_si256(_mm256_set1_epi32(i32::from(empty)), bits),
         bits,
     );
     // SAFETY (loads of eight i32 from an array of eight).

@@ -53,7 +53,7 @@
 use super::super::SimRng;
 use super::super::tree::SumTree;
 use super::lanes::{self, Lanes};
-use crate::model::clusters::NONE;
+use crate::model::clusters::{Clusters, NONE};
 use crate::model::energy::{DIFF_REACH, DIFF_ZERO, EnergyField, KEY_STRIDES, key_of};
 use crate::model::lattice::{DIRS, Lattice, NO_SITE};
 use crate::model::params::Boundary;
@@ -553,6 +553,26 @@ impl RollWeights {
             .then(|| physics.p_roll(n) / n as f64)
     }
 
+    /// [`Self::factor`] of cluster `id`, 0 for a cluster that rolls by
+    /// attempts (a rejection-free one's is positive), kept in `last` (the
+    /// cluster and factor of the previous call; start from `(NONE, 0.0)`)
+    /// for the next: the window pass and `flush` ask cell by cell, and
+    /// neighbouring cells often share a cluster.
+    #[inline(always)]
+    fn factor_of<P: Physics, R: Rolling>(
+        &self,
+        physics: &P,
+        clusters: &Clusters,
+        id: u32,
+        last: &mut (u32, f64),
+    ) -> f64 {
+        if last.0 != id {
+            let f = self.factor::<P, R>(physics, clusters.size(id));
+            *last = (id, f.unwrap_or(0.0));
+        }
+        last.1
+    }
+
     /// Sum of all weights.
     #[inline]
     pub fn total(&self) -> f64 {
@@ -590,7 +610,7 @@ impl RollWeights {
     ) -> f64 {
         let mut acceptances = [0.0; 8];
         let empty = self.ring(state, a, x, y, &mut acceptances);
-        ring_weight(physics, factor, empty as u8, &acceptances)
+        ring_weight(physics, factor, empty, &acceptances)
     }
 
     /// The ring of the cell at site `a` = (`x`, `y`): the acceptance of its
@@ -605,7 +625,7 @@ impl RollWeights {
     /// as often as not, a branch the processor would often mispredict in
     /// the window pass.
     #[inline(always)]
-    fn ring(&self, state: &State, a: u32, x: i32, y: i32, out: &mut [f64; 8]) -> u32 {
+    fn ring(&self, state: &State, a: u32, x: i32, y: i32, out: &mut [f64; 8]) -> u8 {
         let table = &self.table.values;
         match self.lanes.as_ref() {
             Some(lanes) => lanes.ring_into(state, table, a, x, y, out),
@@ -616,7 +636,7 @@ impl RollWeights {
 
     /// [`Self::ring`] one neighbour at a time.
     #[inline(never)]
-    fn ring_scalar(&self, state: &State, a: u32, x: i32, y: i32, out: &mut [f64; 8]) -> u32 {
+    fn ring_scalar(&self, state: &State, a: u32, x: i32, y: i32, out: &mut [f64; 8]) -> u8 {
         let (cells, keys) = (state.clusters.site_cells(), state.energy.keys());
         let at_cell = i32::from(keys[a as usize]);
         let ring = state.lattice.moore_row_xy(a, x, y);
@@ -783,6 +803,7 @@ impl RollWeights {
         let [x_lo, x_hi, y_lo, y_hi] = window;
         let area = ((x_hi - x_lo + 1) * (y_hi - y_lo + 1)) as usize;
         let k = if area <= RING_WINDOW {
+            // One part (every roll's window), without the loop's set-up.
             let n = self.read_rings(state, window, roll, &mut rings);
             self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, 0)
         } else {
@@ -860,8 +881,8 @@ impl RollWeights {
                     let mask = masks[((16 * y + x - origin) & 255) as usize];
                     let ring = &mut rings[n];
                     ring.site = s;
-                    ring.empty = empty as u8;
-                    n += usize::from(u32::from(mask) & (Affected::ITSELF | empty) != 0);
+                    ring.empty = empty;
+                    n += usize::from(u32::from(mask) & (Affected::ITSELF | u32::from(empty)) != 0);
                 });
                 for ring in &mut rings[..n] {
                     // SAFETY: as above, with this table.
@@ -870,7 +891,7 @@ impl RollWeights {
                             state,
                             table,
                             ring.site,
-                            u32::from(ring.empty),
+                            ring.empty,
                             &mut ring.acceptances,
                         )
                     };
@@ -881,14 +902,13 @@ impl RollWeights {
                 ring.site = s;
                 // SAFETY: `s` is a site of the window `fits_window`
                 // accepted, with this table.
-                ring.empty =
-                    unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) } as u8;
+                ring.empty = unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) };
                 n += 1;
             }),
             (None, _) => self.sites.for_each_in(part, periodic, |s, x, y| {
                 let ring = &mut rings[n];
                 ring.site = s;
-                ring.empty = self.ring(state, s, x, y, &mut ring.acceptances) as u8;
+                ring.empty = self.ring(state, s, x, y, &mut ring.acceptances);
                 n += 1;
             }),
         }
@@ -916,21 +936,13 @@ impl RollWeights {
         let clusters = &state.clusters;
         let cells = clusters.site_cells();
         let mut k = start;
-        // Neighbouring cells often share a cluster: the factor of the last
-        // one is kept, 0 for a cluster that rolls by attempts (whose
-        // weights are then 0 * a finite non-negative number, +0.0, as they
-        // must be: no branch).
-        let (mut last, mut f) = (NONE, 0.0);
+        let mut last = (NONE, 0.0);
         for ring in rings {
             let c = cells[ring.site as usize];
-            let id = clusters.cluster_of(c);
-            if id != last {
-                (last, f) = (
-                    id,
-                    self.factor::<P, R>(physics, clusters.size(id))
-                        .unwrap_or(0.0),
-                );
-            }
+            // 0 for a cluster that rolls by attempts, whose weights are then
+            // 0 * a finite non-negative number, +0.0, as they must be: no
+            // branch.
+            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), &mut last);
             let w = ring_weight(physics, f, ring.empty, &ring.acceptances);
             // Written always, kept when it changed: no branch.
             changed[k] = (c as usize, w);
@@ -1035,23 +1047,17 @@ impl RollWeights {
         // the order of the updates does not matter).
         self.dirty.sort_unstable();
         self.dirty.dedup();
-        // Neighbouring cells often share a cluster: the factor of the last
-        // one is kept.
-        let mut last: Option<(u32, Option<f64>)> = None;
+        let clusters = &state.clusters;
+        let mut last = (NONE, 0.0);
         for i in 0..self.dirty.len() {
             let c = self.dirty[i];
-            let id = state.clusters.cluster_of(c);
-            let f = match last {
-                Some((last_id, f)) if last_id == id => f,
-                _ => {
-                    let f = self.factor::<P, R>(physics, state.clusters.size(id));
-                    last = Some((id, f));
-                    f
-                }
+            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), &mut last);
+            // No ring read for a cell of a cluster that rolls by attempts.
+            let w = if f > 0.0 {
+                self.site_weight(state, physics, f, clusters.site_of(c))
+            } else {
+                0.0
             };
-            let w = f.map_or(0.0, |f| {
-                self.site_weight(state, physics, f, state.clusters.site_of(c))
-            });
             if w.to_bits() != self.tree.get(c as usize).to_bits() {
                 batch.push((c as usize, w));
             }
