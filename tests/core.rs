@@ -260,11 +260,15 @@ fn check_action(
             cell,
             from: recorded,
             target,
+            dir,
         } => {
             let from = rolling(cell)?;
             target_ok(from, target)?;
             if recorded != from {
                 return Err(format!("{action:?}: the cell left {from}, not {recorded}"));
+            }
+            if lat.neighbour(from, dir as usize) != Some(target) {
+                return Err(format!("{action:?}: the target is not in direction {dir}"));
             }
             if !brute_connected_after(prev, id, from, target) {
                 return Err(format!("{action:?}: the roll split the cluster"));
@@ -1085,11 +1089,17 @@ fn a_translation_touching_two_clusters_merges_all_three() {
             Decision::Roll,
             &mut SimRng::seed_from_u64(seed),
         );
+        let (from, target) = (state.clusters.site_of(1), site(&state, 6, 5));
+        let dir = DIRS
+            .iter()
+            .position(|&d| d == state.lattice.delta(from, target))
+            .unwrap() as u8;
         if action.outcome
             == (Outcome::Rolled {
                 cell: 1,
-                from: state.clusters.site_of(1),
-                target: site(&state, 6, 5),
+                from,
+                target,
+                dir,
             })
         {
             assert_eq!((s.clusters.count(), action.merge.absorbed.len()), (1, 2));

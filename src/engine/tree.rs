@@ -231,10 +231,11 @@ impl SumTree {
         while n < self.leaves {
             let left = self.nodes[2 * n];
             let right = self.nodes[2 * n + 1];
-            // Without a branch on the weights (a coin flip at every level,
-            // which the processor would mispredict half the time): u - 0.0
-            // is u, bit for bit, so subtracting `left` or 0.0 is the same as
-            // subtracting only when going right.
+            // u - 0.0 is u, bit for bit, so subtracting `left` or 0.0 is the
+            // same as subtracting only when going right. (The compiler makes
+            // a branch of this, a coin flip at the upper levels; a form it
+            // cannot, `left` times 0 or 1, was measured no faster in a
+            // compaction run: 0.98x over 31 pairs.)
             let right_side = !(u < left || right <= 0.0);
             u -= if right_side { left } else { 0.0 };
             n = 2 * n + usize::from(right_side);

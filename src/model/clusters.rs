@@ -43,6 +43,50 @@ const RING_DIRS: [usize; 8] = [0, 1, 2, 4, 7, 6, 5, 3];
 /// an 8-bit mask (bit i = `RING[i]`), computed at compile time.
 const RING_GROUPS: [u8; 256] = ring_groups_table();
 
+/// [`RING_GROUPS`] of a mask in [`DIRS`](super::lattice::DIRS) order (bit d
+/// = direction d), computed at compile time.
+const DIR_GROUPS: [u8; 256] = {
+    let mut table = [0u8; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let mut ring = 0;
+        let mut i = 0;
+        while i < 8 {
+            if mask & (1 << RING_DIRS[i]) != 0 {
+                ring |= 1 << i;
+            }
+            i += 1;
+        }
+        table[mask] = RING_GROUPS[ring];
+        mask += 1;
+    }
+    table
+};
+
+/// For each Moore direction of a step, the directions (indices into
+/// [`DIRS`](super::lattice::DIRS), ascending) from the new site to the
+/// sites that were not next to the old one (nor the old site itself), and
+/// how many there are.
+const NEW_AFTER_STEP: [([u8; 5], u8); 8] = {
+    use super::lattice::DIRS;
+    let mut table = [([0u8; 5], 0u8); 8];
+    let mut step = 0;
+    while step < 8 {
+        let mut d = 0;
+        while d < 8 {
+            let (x, y) = (DIRS[d].0 + DIRS[step].0, DIRS[d].1 + DIRS[step].1);
+            if x.abs() > 1 || y.abs() > 1 {
+                let (dirs, n) = &mut table[step];
+                dirs[*n as usize] = d as u8;
+                *n += 1;
+            }
+            d += 1;
+        }
+        step += 1;
+    }
+    table
+};
+
 const fn ring_groups_table() -> [u8; 256] {
     let mut table = [0u8; 256];
     let mut mask = 0;
@@ -513,6 +557,36 @@ impl Clusters {
         self.merge_parts(id, parts)
     }
 
+    /// [`Clusters::merge_touching`] of the one cell of `id` that just rolled
+    /// to `target` in direction `dir` (an index into
+    /// [`DIRS`](super::lattice::DIRS)). Distinct clusters never touched
+    /// before the roll (M4), so a site next to both the old site and
+    /// `target` holds no other cluster: only the others (3 after a step
+    /// along an axis, 5 after a diagonal one) are looked at, in the same
+    /// order, which finds the same parts in the same order. (On a torus
+    /// narrower than 5 sites those could wrap onto the old ones: then every
+    /// site is looked at.)
+    pub fn merge_rolled(&mut self, lattice: &Lattice, id: u32, target: u32, dir: usize) -> Merge {
+        let mut parts: Vec<u32> = Vec::new();
+        if lattice.side() < 5 {
+            self.touching(lattice, id, target, &mut parts);
+        } else {
+            let row = lattice.moore_row(target);
+            let (dirs, n) = NEW_AFTER_STEP[dir];
+            for &d in &dirs[..usize::from(n)] {
+                let nb = row[usize::from(d)];
+                if nb == NO_SITE {
+                    continue;
+                }
+                let other = self.cluster_at(nb);
+                if other != NONE && other != id && !parts.contains(&other) {
+                    parts.push(other);
+                }
+            }
+        }
+        self.merge_parts(id, parts)
+    }
+
     /// [`Clusters::merge_touching`] with every cell of `id` (a cluster that
     /// just translated), in member order.
     pub fn merge_touching_all(&mut self, lattice: &Lattice, id: u32) -> Merge {
@@ -573,19 +647,46 @@ impl Clusters {
     /// neighbouring site `to`.
     pub fn stays_connected(&mut self, lattice: &Lattice, id: u32, from: u32, to: u32) -> bool {
         // Local test: the cluster's cells around `from`, plus `to` (which is
-        // one of those 8 sites), form a single group without `from`.
+        // one of those 8 sites), form a single group without `from`. Distinct
+        // clusters never touch (M4), so every cell next to `from` is one of
+        // the cluster's: occupancy decides, without the cells' clusters.
+        let row = lattice.moore_row(from);
+        let mut occupied = 0usize;
+        for (d, &q) in row.iter().enumerate() {
+            let here = q != NO_SITE && (q == to || self.site_cell[q as usize] != NONE);
+            occupied |= usize::from(here) << d;
+        }
+        debug_assert!(
+            row.iter()
+                .all(|&q| q == NO_SITE || [NONE, id].contains(&self.cluster_at(q))),
+            "a cell of another cluster next to {from}"
+        );
+        if DIR_GROUPS[occupied] <= 1 {
+            return true;
+        }
+        self.stays_connected_beyond(lattice, id, from, to, &row, occupied)
+    }
+
+    /// [`Clusters::stays_connected`] once the ring around `from` holds
+    /// several groups (`occupied`: their sites in `row`, by direction): the
+    /// groups must be joined through the rest of the cluster.
+    #[cold]
+    fn stays_connected_beyond(
+        &mut self,
+        lattice: &Lattice,
+        id: u32,
+        from: u32,
+        to: u32,
+        row: &[u32; 8],
+        occupied: usize,
+    ) -> bool {
         let mut mask = 0u32;
         let mut reps = [NO_SITE; 8];
-        let row = lattice.moore_row(from);
         for (i, &d) in RING_DIRS.iter().enumerate() {
-            let q = row[d];
-            if q != NO_SITE && (q == to || self.cluster_at(q) == id) {
+            if occupied & (1 << d) != 0 {
                 mask |= 1 << i;
-                reps[i] = q;
+                reps[i] = row[d];
             }
-        }
-        if RING_GROUPS[mask as usize] <= 1 {
-            return true;
         }
         // One representative per local group (at most 4 on a ring of 8).
         let mut groups = [NO_SITE; 4];
@@ -757,6 +858,18 @@ mod tests {
         }
         // `stays_connected` keeps one representative per group in 4 slots.
         assert_eq!(RING_GROUPS.iter().max(), Some(&4));
+        // A step along an axis meets 3 new sites, a diagonal one 5.
+        for (step, &(dx, dy)) in crate::model::lattice::DIRS.iter().enumerate() {
+            let new = if dx != 0 && dy != 0 { 5 } else { 3 };
+            assert_eq!(NEW_AFTER_STEP[step].1, new, "step {step}");
+        }
+        // The table by directions is the ring's, its bits permuted.
+        for (mask, &groups) in DIR_GROUPS.iter().enumerate() {
+            let ring = (0..8)
+                .filter(|&i| mask & (1 << RING_DIRS[i]) != 0)
+                .fold(0, |m, i| m | (1 << i));
+            assert_eq!(groups, RING_GROUPS[ring], "mask {mask:#010b}");
+        }
     }
     use crate::model::params::Boundary;
     use proptest::prelude::*;
@@ -807,6 +920,39 @@ mod tests {
             prop_assume!(c.cell_at(to).is_none());
             let fast = c.stays_connected(&lattice, 0, from, to);
             prop_assert_eq!(fast, brute_connected_after(&lattice, &cluster, from, to));
+        }
+
+        /// A roll's merge looks only at the sites new to the rolled cell
+        /// and finds what looking at all eight finds: the same parts, the
+        /// same survivor, the same order of everything, members included.
+        #[test]
+        fn a_rolls_merge_is_the_merge_of_all_its_neighbours(
+            cells in proptest::collection::vec((0i32..9, 0i32..9), 2..40),
+            pick in 0usize..1000,
+            dir in 0usize..8,
+            walls in any::<bool>(),
+        ) {
+            let boundary = if walls { Boundary::Walls } else { Boundary::Periodic };
+            let lattice = Lattice::new(9, boundary);
+            let mut sites: Vec<u32> = cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
+            sites.sort();
+            sites.dedup();
+            // Clusters::new makes the Moore components clusters (M4).
+            let mut c = Clusters::new(&lattice, &sites);
+            let cell = (pick % sites.len()) as u32;
+            let from = c.site_of(cell);
+            let Some(to) = lattice.neighbour(from, dir) else { return Ok(()) };
+            prop_assume!(c.cell_at(to).is_none());
+            let id = c.cluster_of(cell);
+            c.lift(cell);
+            c.put(cell, to);
+            let mut all = c.clone();
+            let merge = c.merge_rolled(&lattice, id, to, dir);
+            prop_assert_eq!(&merge, &all.merge_touching(&lattice, id, &[to]));
+            for &k in c.alive() {
+                prop_assert_eq!(c.members(k), all.members(k));
+            }
+            prop_assert_eq!(c.alive(), all.alive());
         }
     }
 

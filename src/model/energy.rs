@@ -102,6 +102,9 @@ pub struct EnergyField {
     /// cell's own contribution to the counts at its target (1 in the class
     /// of the direction): see [`EnergyField::roll_de_towards`].
     own_offsets: [i32; 8],
+    /// For each Moore direction, the counts of the moving cell's own
+    /// contribution at its target (1 in the class of the direction).
+    own_counts: [[u64; 3]; 8],
     /// The key of every site.
     keys: Vec<u16>,
     pairs: [u64; 3],
@@ -134,13 +137,14 @@ impl EnergyField {
                 shift[r][c] = shift[r][c].wrapping_sub(stride);
             }
         }
-        let own_offsets = DIRS.map(|(dx, dy)| {
+        let own_counts = DIRS.map(|(dx, dy)| {
             let mut own = [0; 3];
             if let Some(k) = class_of(neighbourhood, dx, dy) {
                 own[k] = 1;
             }
-            DIFF_ZERO + i32::from(key_of(own))
+            own
         });
+        let own_offsets = own_counts.map(|own| DIFF_ZERO + i32::from(key_of(own.map(|c| c as u8))));
         EnergyField {
             eps,
             neighbourhood,
@@ -148,6 +152,7 @@ impl EnergyField {
             rows,
             shifts,
             own_offsets,
+            own_counts,
             keys: super::pages::filled(lattice.sites(), 0),
             pairs: [0; 3],
         }
@@ -197,31 +202,39 @@ impl EnergyField {
             counts_of(self.keys[s as usize]),
             counts_of(self.keys[to as usize]),
         );
-        let own = class_of(self.neighbourhood, DIRS[dir].0, DIRS[dir].1);
+        let own = self.own_counts[dir];
         for (k, pairs) in self.pairs.iter_mut().enumerate() {
-            let own = u64::from(own == Some(k));
-            *pairs = *pairs + u64::from(after[k]) - own - u64::from(before[k]);
+            *pairs = *pairs + u64::from(after[k]) - own[k] - u64::from(before[k]);
         }
         let Some((x, y)) = away_from_edges(lattice, s, far) else {
             self.shift_near_edges(lattice, s, dir);
             return;
         };
+        // The pattern's rows, each at its row of the lattice: the region
+        // from the first row's first key to the last row's last lies on the
+        // lattice (one bounds check for all of them), and row r starts r L
+        // keys after the first.
+        let (l, first) = (l as usize, ((y - far) * l + x - far) as usize);
+        let region = &mut self.keys[first..first + (SHIFT_ROWS - 1) * l + SHIFT_COLS];
+        let base = region.as_mut_ptr();
+        // A copy, which the rows (behind a raw pointer) cannot alias.
         let shift = self.shifts[dir];
         for (r, pattern) in shift.iter().enumerate() {
-            self.add_row(((y + r as i32 - far) * l + x - far) as usize, pattern);
+            // SAFETY: r < SHIFT_ROWS, so the row's SHIFT_COLS keys from
+            // r L on lie in `region`; a row is a plain array of u16 (any
+            // alignment of 2 holds it).
+            let row = unsafe { &mut *base.add(r * l).cast::<[u16; SHIFT_COLS]>() };
+            add_pattern(row, pattern);
         }
     }
 
-    /// Adds one row of a shift pattern to the keys from site `first` on
-    /// (the compiler vectorises it).
+    /// Adds one row of a shift pattern to the keys from site `first` on.
     #[inline]
     fn add_row(&mut self, first: usize, pattern: &[u16; SHIFT_COLS]) {
         let row: &mut [u16; SHIFT_COLS] = (&mut self.keys[first..first + SHIFT_COLS])
             .try_into()
             .expect("a row has SHIFT_COLS keys");
-        for (key, &p) in row.iter_mut().zip(pattern) {
-            *key = key.wrapping_add(p);
-        }
+        add_pattern(row, pattern);
     }
 
     /// The keys' part of [`EnergyField::shift`] for a cell at `s` within
@@ -462,6 +475,15 @@ const ROWS: usize = 2 * REACH as usize + 1;
 /// Rows and columns of the union of a kernel and its copy one step away.
 const SHIFT_ROWS: usize = ROWS + 2;
 const SHIFT_COLS: usize = ROWS + 2;
+
+/// Adds one row of a shift pattern to a row of keys (the compiler
+/// vectorises it).
+#[inline(always)]
+fn add_pattern(row: &mut [u16; SHIFT_COLS], pattern: &[u16; SHIFT_COLS]) {
+    for (key, &p) in row.iter_mut().zip(pattern) {
+        *key = key.wrapping_add(p);
+    }
+}
 
 /// The coordinates of site `s` when it is at least `margin` sites from
 /// every edge (so a window of that reach around it needs no wrapping or

@@ -177,6 +177,8 @@ pub enum Outcome {
         from: u32,
         /// New site.
         target: u32,
+        /// Direction from `from` to `target`: index into `lattice::DIRS`.
+        dir: u8,
     },
 }
 
@@ -231,21 +233,22 @@ pub fn perform<P: Physics, R: Rng + ?Sized>(
 }
 
 /// Carries out the rolling move of `cell` of cluster `id` to the empty
-/// neighbouring site `target`, drawn directly from the rates of M8.1 by an
-/// engine that has already applied the Metropolis factor: only the veto of
-/// M7 is left to decide, and a vetoed move is an action that changes
-/// nothing.
+/// neighbouring site `target`, in direction `dir` (an index into
+/// [`lattice::DIRS`]), drawn directly from the rates of M8.1 by an engine
+/// that has already applied the Metropolis factor: only the veto of M7 is
+/// left to decide, and a vetoed move is an action that changes nothing.
 pub fn perform_roll_to<P: Physics>(
     state: &mut State,
     physics: &P,
     id: u32,
     cell: u32,
     target: u32,
+    dir: usize,
 ) -> Action {
     let size = state.clusters.size(id);
     state.counters.actions += 1;
     state.counters.roll_attempts += 1;
-    let (outcome, merge) = roll_to(state, physics, id, cell, target);
+    let (outcome, merge) = roll_to(state, physics, id, cell, target, dir);
     finish(state, id, size, outcome, merge)
 }
 
@@ -394,17 +397,19 @@ fn roll<P: Physics, R: Rng + ?Sized>(
         state.counters.roll_rejected += 1;
         return (Outcome::Rejected { cell, target }, no_merge(id));
     }
-    roll_to(state, physics, id, cell, target)
+    roll_to(state, physics, id, cell, target, dir as usize)
 }
 
 /// The end of M7 once a target is accepted: the veto, then the move and the
-/// merges it causes.
+/// merges it causes. `target` is the neighbour of the cell's site in
+/// direction `dir`.
 fn roll_to<P: Physics>(
     state: &mut State,
     physics: &P,
     id: u32,
     cell: u32,
     target: u32,
+    dir: usize,
 ) -> (Outcome, Merge) {
     let State {
         lattice,
@@ -418,15 +423,24 @@ fn roll_to<P: Physics>(
         counters.roll_vetoed += 1;
         return (Outcome::Vetoed { cell, target }, no_merge(id));
     }
-    let step = lattice.delta(from, target);
-    let dir = lattice::DIRS
-        .iter()
-        .position(|&d| d == step)
-        .expect("a roll goes to a Moore neighbour");
+    debug_assert_eq!(
+        lattice.neighbour(from, dir),
+        Some(target),
+        "a roll to DIRS[dir]"
+    );
     energy.shift(lattice, from, target, dir);
     clusters.lift(cell);
     clusters.put(cell, target);
     counters.rolls += 1;
-    let merge = clusters.merge_touching(lattice, id, &[target]);
-    (Outcome::Rolled { cell, from, target }, merge)
+    let merge = clusters.merge_rolled(lattice, id, target, dir);
+    let dir = dir as u8;
+    (
+        Outcome::Rolled {
+            cell,
+            from,
+            target,
+            dir,
+        },
+        merge,
+    )
 }

@@ -338,10 +338,10 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
             let id = pick_in(&self.movers, u - a, bits, rng)?;
             (self.act(state, id, Decision::Translate, rng), true)
         } else {
-            let (cell, target) = self.rolls.pick(state, u - a - m, rng)?;
+            let (cell, target, dir) = self.rolls.pick(state, u - a - m, rng)?;
             let id = state.clusters.cluster_of(cell);
             (
-                perform_roll_to(state, &self.physics, id, cell, target),
+                perform_roll_to(state, &self.physics, id, cell, target, dir),
                 true,
             )
         };
@@ -381,13 +381,15 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
             return;
         }
         match action.outcome {
-            Outcome::Rolled { from, target, .. } => {
+            Outcome::Rolled {
+                from, target, dir, ..
+            } => {
                 if was_weighted {
                     self.rolls.leave(from);
                     self.rolls.reach(target);
                 }
                 self.rolls
-                    .update_pair::<P, R>(state, &self.physics, from, target);
+                    .update_pair::<P, R>(state, &self.physics, from, dir as usize);
             }
             Outcome::Moved { dir } => {
                 let back = crate::model::lattice::DIRS.len() - 1 - dir as usize;

@@ -384,27 +384,39 @@ const RING_WINDOW: usize = 256;
 /// the occupancy of a and b and the key of exactly the sites x whose class
 /// from a differs from their class from b (the moving cell's contribution
 /// leaves the one and joins the other; `model::energy`): call them K. So
-/// the weight of a cell at x can change only when x is in K, or next to a
-/// or b, or an empty neighbour of x is in K; a factor changes only by a
-/// merge, whose cells `refile_cluster` marks for `flush`. Every other
-/// weight of the window is the tree's already, bit for bit, and is not
-/// recomputed: about 3 in 10 of a window's cells in a compaction run.
-/// (For both kernels a site next to a or b is in K or has a, empty and in
-/// K, as a neighbour; the masks name it anyway, so that the argument needs
-/// no look at the kernels.)
+/// the weight of a cell at x can change only when x is next to a or b, or
+/// x is in K and has an empty neighbour, or an empty neighbour of x is in
+/// K; a factor changes only by a merge, whose cells `refile_cluster` marks
+/// for `flush`. A cell in K without an empty neighbour, and not next to a
+/// or b, had none before the roll either (its neighbours' occupancy did
+/// not change): its weight is +0.0 before and after. Every other weight of
+/// the window is the tree's already, bit for bit, and is not recomputed:
+/// about a third of a window's cells in a compaction run (32% at beta =
+/// 0.05; 27% when the cells in K were kept without an empty neighbour
+/// too). (For both
+/// kernels a site next to a or b is in K or has a, empty and in K, as a
+/// neighbour; the masks name it anyway, so that the argument needs no look
+/// at the kernels.)
 #[derive(Clone, Debug)]
 struct Affected {
     /// For each direction d, an entry per site of the window from its low
-    /// corner, at 16 (row) + column: [`Affected::ITSELF`] when the site is
-    /// in K or next to a or b, and bit e when its neighbour in direction e
-    /// is in K (a power-of-two row, so that an index is a shift and two
-    /// additions, and every index masked to 8 bits lies in the table).
+    /// corner, at 16 (row) + column: [`Affected::NEAR`] when the site is
+    /// next to a or b, bit e when its neighbour in direction e is in K, and
+    /// every one of the eight bits when the site itself is in K (so that a
+    /// cell is kept when `mask & (NEAR | empty)` is not 0: one test for all
+    /// three cases). A power-of-two row, so that an index is a shift and two
+    /// additions, and every index masked to 8 bits lies in the table.
     masks: [[u16; 256]; 8],
 }
 
 impl Affected {
-    /// The bit of a site whose weight may change whatever its neighbours.
-    const ITSELF: u32 = 1 << 8;
+    /// The bit of a site next to a or b, whose weight may change whatever
+    /// its neighbours.
+    const NEAR: u32 = 1 << 8;
+
+    /// The bits of a site in K, whose weight may change when it has an
+    /// empty neighbour (any of them).
+    const IN_K: u16 = 0xFF;
 
     /// The masks of rolls under `neighbourhood`, in windows of `radius`
     /// (reach + 1) around both sites; `None` for a window wider than a row
@@ -424,8 +436,11 @@ impl Affected {
             let (x_lo, y_lo) = (dx.min(0) - radius, dy.min(0) - radius);
             for (i, mask) in masks.iter_mut().enumerate() {
                 let (x, y) = (x_lo + (i % 16) as i32, y_lo + (i / 16) as i32);
-                if in_k(x, y) || near(x, y) {
-                    *mask = Self::ITSELF as u16;
+                if near(x, y) {
+                    *mask = Self::NEAR as u16;
+                }
+                if in_k(x, y) {
+                    *mask |= Self::IN_K;
                 }
                 for (e, (ex, ey)) in DIRS.iter().enumerate() {
                     if in_k(x + ex, y + ey) {
@@ -660,82 +675,82 @@ impl RollWeights {
 
     /// Picks a rolling move at cumulative weight `u` (0 <= u < total): the
     /// cell by its weight, then its target by acceptance (one more draw).
-    pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<(u32, u32)> {
+    /// Returns the cell, its target and the direction to it (an index into
+    /// [`DIRS`]).
+    pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<(u32, u32, usize)> {
         let c = self.tree.find(u)? as u32;
         let a = state.clusters.site_of(c);
         let (x, y) = state.lattice.xy(a);
         let mut acceptances = [0.0; 8];
         let empty = self.ring(state, a, x, y, &mut acceptances);
-        let ring = state.lattice.moore_row_xy(a, x, y);
-        let mut targets = [(0u32, 0.0f64); 8];
-        let mut k = 0;
-        for (d, (&s, &acc)) in ring.iter().zip(&acceptances).enumerate() {
-            if empty & (1 << d) != 0 {
-                targets[k] = (s, acc);
-                k += 1;
-            }
-        }
         let sum = lanes::sum(&acceptances);
         let mut v = rng.random::<f64>() * sum;
-        let targets = &targets[..k];
-        // Rounding can leave v just past the last acceptance: the last
-        // target with a positive acceptance takes it.
-        let chosen = targets
-            .iter()
-            .find(|&&(_, acc)| {
-                let hit = v < acc;
-                v -= acc;
-                hit
-            })
-            .or_else(|| targets.iter().rev().find(|&&(_, acc)| acc > 0.0))?;
-        Some((c, chosen.0))
+        // The empty neighbours in direction order, each taking v below its
+        // acceptance; rounding can leave v just past the last acceptance:
+        // the last target with a positive acceptance takes it.
+        let (mut chosen, mut last) = (None, None);
+        let mut targets = empty;
+        while targets != 0 {
+            let d = targets.trailing_zeros() as usize;
+            targets &= targets - 1;
+            let acc = acceptances[d];
+            if acc > 0.0 {
+                last = Some(d);
+            }
+            if v < acc {
+                chosen = Some(d);
+                break;
+            }
+            v -= acc;
+        }
+        let d = chosen.or(last)?;
+        let target = state
+            .lattice
+            .neighbour(a, d)
+            .expect("an empty neighbour is a site of the lattice");
+        Some((c, target, d))
     }
 
     /// The window of sites within reach + 1 of site `a` or of site `b`
     /// (neighbours or equal): its corners, unwrapped, as (x_lo, x_hi, y_lo,
     /// y_hi).
-    fn window(&self, lattice: &crate::model::lattice::Lattice, a: u32, b: u32) -> [i32; 4] {
-        self.move_window(lattice, a, b).0
-    }
-
-    /// [`Self::window`], and the direction from `a` to `b` in [`DIRS`]
-    /// (`None` when they are the same site).
-    #[inline]
-    fn move_window(
-        &self,
-        lattice: &crate::model::lattice::Lattice,
-        a: u32,
-        b: u32,
-    ) -> ([i32; 4], Option<usize>) {
-        let r = self.radius;
-        let (ax, ay) = lattice.xy(a);
+    fn window(&self, lattice: &Lattice, a: u32, b: u32) -> [i32; 4] {
         // Displacement of b from a, minimal image (|d| <= 1 across a
         // periodic seam too).
-        let (dx, dy) = lattice.delta_xy((ax, ay), lattice.xy(b));
-        let window = [
+        let step = lattice.delta_xy(lattice.xy(a), lattice.xy(b));
+        self.step_window(lattice, a, step)
+    }
+
+    /// [`Self::window`] of `a` and the site one step from it by `(dx, dy)`
+    /// (each -1, 0 or 1).
+    #[inline]
+    fn step_window(&self, lattice: &Lattice, a: u32, (dx, dy): (i32, i32)) -> [i32; 4] {
+        let r = self.radius;
+        let (ax, ay) = lattice.xy(a);
+        [
             ax + dx.min(0) - r,
             ax + dx.max(0) + r,
             ay + dy.min(0) - r,
             ay + dy.max(0) + r,
-        ];
-        (window, DIRS.iter().position(|&d| d == (dx, dy)))
+        ]
     }
 
     /// Recomputes now the weight of every cell of a rejection-free cluster
-    /// within reach + 1 of site `a` or `b`, neighbours (a rolling move from
-    /// `a` to `b`): [`RollWeights::touch`] and [`RollWeights::flush`] in one
-    /// pass, since a window met once holds each cell once. On a lattice
-    /// narrower than the window, which would meet cells twice, it marks them
-    /// instead, for `flush`.
+    /// within reach + 1 of site `a` or of its neighbour `b` in direction
+    /// `dir` (an index into [`DIRS`]: a rolling move from `a` to `b`):
+    /// [`RollWeights::touch`] and [`RollWeights::flush`] in one pass, since
+    /// a window met once holds each cell once. On a lattice narrower than
+    /// the window, which would meet cells twice, it marks them instead, for
+    /// `flush`.
     pub fn update_pair<P: Physics, R: Rolling>(
         &mut self,
         state: &State,
         physics: &P,
         a: u32,
-        b: u32,
+        dir: usize,
     ) {
-        let (window, dir) = self.move_window(&state.lattice, a, b);
-        self.update_window::<P, R>(state, physics, window, dir);
+        let window = self.step_window(&state.lattice, a, DIRS[dir]);
+        self.update_window::<P, R>(state, physics, window, Some(dir));
     }
 
     /// Recomputes now the weight of every cell of a rejection-free cluster
@@ -882,7 +897,7 @@ impl RollWeights {
                     let ring = &mut rings[n];
                     ring.site = s;
                     ring.empty = empty;
-                    n += usize::from(u32::from(mask) & (Affected::ITSELF | u32::from(empty)) != 0);
+                    n += usize::from(u32::from(mask) & (Affected::NEAR | u32::from(empty)) != 0);
                 });
                 for ring in &mut rings[..n] {
                     // SAFETY: as above, with this table.
@@ -1304,7 +1319,8 @@ mod tests {
         for _ in 0..2000 {
             let cell = rng.random_range(0..state.clusters.cells() as u32);
             let from = state.clusters.site_of(cell);
-            let Some(to) = state.lattice.neighbour(from, rng.random_range(0..8)) else {
+            let dir = rng.random_range(0..8);
+            let Some(to) = state.lattice.neighbour(from, dir) else {
                 continue;
             };
             if state.clusters.cell_at(to).is_some() {
@@ -1316,7 +1332,8 @@ mod tests {
             if !w.weighted::<Model, AllRolling>(&physics, state.clusters.size(id)) {
                 continue;
             }
-            let action = crate::model::rules::perform_roll_to(&mut state, &physics, id, cell, to);
+            let action =
+                crate::model::rules::perform_roll_to(&mut state, &physics, id, cell, to, dir);
             if !action.changed() {
                 continue;
             }
@@ -1326,7 +1343,7 @@ mod tests {
             }
             w.leave(from);
             w.reach(to);
-            w.update_pair::<Model, AllRolling>(&state, &physics, from, to);
+            w.update_pair::<Model, AllRolling>(&state, &physics, from, dir);
             checked += 1;
             if let Err(e) = w.check::<Model, AllRolling>(&state, &physics) {
                 return (Err(e), checked);
@@ -1337,9 +1354,11 @@ mod tests {
 
     /// The window pass of a roll recomputes only the cells that its masks
     /// name ([`Affected`]), and every weight stays exact, bit for bit, on
-    /// both boundaries and neighbourhoods. The control: masks that forget
-    /// the cells that see the roll only through an empty neighbour's key
-    /// leave some weight stale, which the same check finds.
+    /// both boundaries and neighbourhoods. Two controls, each of which
+    /// leaves some weight stale that the same check finds: masks that
+    /// forget the cells that see the roll only through an empty
+    /// neighbour's key, and masks that forget the cells in K (those whose
+    /// own key changes).
     #[test]
     fn a_roll_recomputes_every_weight_it_changes() {
         for neighbourhood in [Neighbourhood::Rings, Neighbourhood::Shells] {
@@ -1348,16 +1367,30 @@ mod tests {
                 assert_eq!(exact, Ok(()), "{neighbourhood:?} {boundary:?}");
                 assert!(checked > 300, "{checked} rolls checked");
                 if Lanes::available() {
-                    let forget = |a: &mut Affected| {
+                    let in_k = |mask: u16| mask & Affected::IN_K == Affected::IN_K;
+                    let near = Affected::NEAR as u16;
+                    let forget_neighbours = |a: &mut Affected| {
                         for mask in a.masks.iter_mut().flatten() {
-                            *mask &= Affected::ITSELF as u16;
+                            *mask &= if in_k(*mask) { u16::MAX } else { near };
                         }
                     };
-                    let (stale, _) = rolls_checked(neighbourhood, boundary, forget);
-                    assert!(
-                        stale.is_err(),
-                        "{neighbourhood:?} {boundary:?}: no stale weight"
-                    );
+                    let forget_k = |a: &mut Affected| {
+                        for mask in a.masks.iter_mut().flatten() {
+                            if in_k(*mask) {
+                                *mask &= near;
+                            }
+                        }
+                    };
+                    for (name, forget) in [
+                        ("neighbours", &forget_neighbours as &dyn Fn(&mut Affected)),
+                        ("K", &forget_k),
+                    ] {
+                        let (stale, _) = rolls_checked(neighbourhood, boundary, forget);
+                        assert!(
+                            stale.is_err(),
+                            "{neighbourhood:?} {boundary:?}, masks without {name}: no stale weight"
+                        );
+                    }
                 }
             }
         }
