@@ -227,10 +227,13 @@ impl SumTree {
         if self.total().is_nan() || self.total() <= 0.0 {
             return None;
         }
+        let nodes = &self.nodes[..2 * self.leaves];
         let mut n = 1;
         while n < self.leaves {
-            let left = self.nodes[2 * n];
-            let right = self.nodes[2 * n + 1];
+            // SAFETY: n < leaves, so both children lie below 2 leaves, the
+            // length of `nodes`.
+            let (left, right) =
+                unsafe { (*nodes.get_unchecked(2 * n), *nodes.get_unchecked(2 * n + 1)) };
             // u - 0.0 is u, bit for bit, so subtracting `left` or 0.0 is the
             // same as subtracting only when going right. (The compiler makes
             // a branch of this, a coin flip at the upper levels; a form it
