@@ -667,6 +667,43 @@ impl Clusters {
         self.stays_connected_beyond(lattice, id, from, to, &row, occupied)
     }
 
+    /// [`Clusters::stays_connected`] of a move to the neighbour `to` of
+    /// `from` in direction `dir` (an index into
+    /// [`DIRS`](super::lattice::DIRS)), when the caller knows which of the
+    /// eight neighbours of `from` hold a cell (`occupied`, bit d for
+    /// direction d; all eight are sites of the lattice): the same answer,
+    /// without reading the neighbours when the ring decides.
+    pub fn stays_connected_knowing(
+        &mut self,
+        lattice: &Lattice,
+        id: u32,
+        from: u32,
+        to: u32,
+        dir: usize,
+        occupied: u8,
+    ) -> bool {
+        debug_assert_eq!(
+            lattice.neighbour(from, dir),
+            Some(to),
+            "a move to DIRS[dir]"
+        );
+        debug_assert!(
+            lattice
+                .moore_row(from)
+                .iter()
+                .enumerate()
+                .all(|(d, &q)| q != NO_SITE
+                    && (occupied & (1 << d) != 0) == (self.site_cell[q as usize] != NONE)),
+            "the occupancy around {from} is {occupied:#010b}"
+        );
+        let occupied = usize::from(occupied) | (1 << dir);
+        if DIR_GROUPS[occupied] <= 1 {
+            return true;
+        }
+        let row = lattice.moore_row(from);
+        self.stays_connected_beyond(lattice, id, from, to, &row, occupied)
+    }
+
     /// [`Clusters::stays_connected`] once the ring around `from` holds
     /// several groups (`occupied`: their sites in `row`, by direction): the
     /// groups must be joined through the rest of the cluster.

@@ -119,6 +119,18 @@ impl Lattice {
         }
     }
 
+    /// [`Lattice::neighbour`] of site `s` at coordinates (`x`, `y`), known
+    /// to the caller (no division).
+    #[inline]
+    pub fn neighbour_xy(&self, s: u32, x: i32, y: i32, d: usize) -> Option<u32> {
+        if self.interior_xy(x, y) {
+            Some((s as i32 + self.steps[d]) as u32)
+        } else {
+            let (dx, dy) = DIRS[d];
+            Some(self.site(self.fold(x + dx)?, self.fold(y + dy)?))
+        }
+    }
+
     /// The eight Moore neighbours of `s` in the order of [`DIRS`] (`NO_SITE`
     /// outside a walled lattice). Away from the edges each is `s` plus a
     /// fixed step.
@@ -235,6 +247,25 @@ impl Lattice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_neighbour_from_its_coordinates_is_the_neighbour() {
+        for boundary in [Boundary::Periodic, Boundary::Walls] {
+            for l in [1usize, 2, 3, 7] {
+                let lattice = Lattice::new(l, boundary);
+                for s in 0..(l * l) as u32 {
+                    let (x, y) = lattice.xy(s);
+                    for d in 0..8 {
+                        assert_eq!(
+                            lattice.neighbour_xy(s, x, y, d),
+                            lattice.neighbour(s, d),
+                            "{boundary:?} L = {l}, site {s}, direction {d}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn fold_wraps_or_clips_every_coordinate_at_most_one_side_off() {

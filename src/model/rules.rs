@@ -47,6 +47,27 @@ pub trait Physics: Clone + std::fmt::Debug + Send + Sync {
         to: u32,
     ) -> bool;
 
+    /// [`Physics::stays_connected`] of a move to the neighbour `to` of
+    /// `from` in direction `dir`, when the caller knows which of the eight
+    /// neighbours of `from` hold a cell (`occupied`, bit d for direction d;
+    /// all eight are sites of the lattice). The same answer; by default
+    /// [`Physics::stays_connected`] itself.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn stays_connected_knowing(
+        &self,
+        clusters: &mut Clusters,
+        lattice: &Lattice,
+        id: u32,
+        from: u32,
+        to: u32,
+        dir: usize,
+        occupied: u8,
+    ) -> bool {
+        let _ = (dir, occupied);
+        self.stays_connected(clusters, lattice, id, from, to)
+    }
+
     /// The weight of one cell's rolling moves in M8.1, given the number
     /// `empty` (>= 1) of its empty neighbour sites and the sum of the
     /// Metropolis acceptances of the moves to them: the uniform choice of a
@@ -135,6 +156,20 @@ impl Physics for Model {
         to: u32,
     ) -> bool {
         clusters.stays_connected(lattice, id, from, to)
+    }
+
+    #[inline]
+    fn stays_connected_knowing(
+        &self,
+        clusters: &mut Clusters,
+        lattice: &Lattice,
+        id: u32,
+        from: u32,
+        to: u32,
+        dir: usize,
+        occupied: u8,
+    ) -> bool {
+        clusters.stays_connected_knowing(lattice, id, from, to, dir, occupied)
     }
 }
 
@@ -237,18 +272,20 @@ pub fn perform<P: Physics, R: Rng + ?Sized>(
 /// [`lattice::DIRS`]), drawn directly from the rates of M8.1 by an engine
 /// that has already applied the Metropolis factor: only the veto of M7 is
 /// left to decide, and a vetoed move is an action that changes nothing.
+/// `occupied`: which of the cell's eight neighbours hold a cell (bit d for
+/// direction d), when the engine knows and all eight are sites.
 pub fn perform_roll_to<P: Physics>(
     state: &mut State,
     physics: &P,
     id: u32,
     cell: u32,
-    target: u32,
-    dir: usize,
+    (target, dir): (u32, usize),
+    occupied: Option<u8>,
 ) -> Action {
     let size = state.clusters.size(id);
     state.counters.actions += 1;
     state.counters.roll_attempts += 1;
-    let (outcome, merge) = roll_to(state, physics, id, cell, target, dir);
+    let (outcome, merge) = roll_to(state, physics, id, cell, (target, dir), occupied);
     finish(state, id, size, outcome, merge)
 }
 
@@ -397,19 +434,19 @@ fn roll<P: Physics, R: Rng + ?Sized>(
         state.counters.roll_rejected += 1;
         return (Outcome::Rejected { cell, target }, no_merge(id));
     }
-    roll_to(state, physics, id, cell, target, dir as usize)
+    roll_to(state, physics, id, cell, (target, dir as usize), None)
 }
 
 /// The end of M7 once a target is accepted: the veto, then the move and the
 /// merges it causes. `target` is the neighbour of the cell's site in
-/// direction `dir`.
+/// direction `dir`; `occupied` as for [`perform_roll_to`].
 fn roll_to<P: Physics>(
     state: &mut State,
     physics: &P,
     id: u32,
     cell: u32,
-    target: u32,
-    dir: usize,
+    (target, dir): (u32, usize),
+    occupied: Option<u8>,
 ) -> (Outcome, Merge) {
     let State {
         lattice,
@@ -419,7 +456,13 @@ fn roll_to<P: Physics>(
         ..
     } = state;
     let from = clusters.site_of(cell);
-    if !physics.stays_connected(clusters, lattice, id, from, target) {
+    let connected = match occupied {
+        Some(occupied) => {
+            physics.stays_connected_knowing(clusters, lattice, id, from, target, dir, occupied)
+        }
+        None => physics.stays_connected(clusters, lattice, id, from, target),
+    };
+    if !connected {
         counters.roll_vetoed += 1;
         return (Outcome::Vetoed { cell, target }, no_merge(id));
     }

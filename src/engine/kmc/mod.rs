@@ -338,10 +338,17 @@ impl<P: Physics, S: Selection, C: Clock, R: Rolling> EventEngine<P, S, C, R> {
             let id = pick_in(&self.movers, u - a, bits, rng)?;
             (self.act(state, id, Decision::Translate, rng), true)
         } else {
-            let (cell, target, dir) = self.rolls.pick(state, u - a - m, rng)?;
-            let id = state.clusters.cluster_of(cell);
+            let picked = self.rolls.pick(state, u - a - m, rng)?;
+            let id = state.clusters.cluster_of(picked.cell);
             (
-                perform_roll_to(state, &self.physics, id, cell, target, dir),
+                perform_roll_to(
+                    state,
+                    &self.physics,
+                    id,
+                    picked.cell,
+                    (picked.target, picked.dir),
+                    picked.occupied,
+                ),
                 true,
             )
         };

@@ -373,6 +373,20 @@ fn ring_weight<P: Physics>(physics: &P, factor: f64, empty: u8, acceptances: &[f
     factor * physics.roll_weight(empty.count_ones() as usize, lanes::sum(acceptances))
 }
 
+/// A rolling move picked by [`RollWeights::pick`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Picked {
+    /// The cell.
+    pub cell: u32,
+    /// Its target, the neighbour of its site in direction `dir`.
+    pub target: u32,
+    /// An index into [`DIRS`].
+    pub dir: usize,
+    /// Which of the cell's eight neighbours hold a cell (bit d for
+    /// direction d), when all eight are sites of the lattice.
+    pub occupied: Option<u8>,
+}
+
 /// The most rings [`RollWeights::update_window`] reads ahead of their
 /// weights (a roll's window has at most 100 sites; a ring is 72 bytes).
 const RING_WINDOW: usize = 256;
@@ -676,8 +690,10 @@ impl RollWeights {
     /// Picks a rolling move at cumulative weight `u` (0 <= u < total): the
     /// cell by its weight, then its target by acceptance (one more draw).
     /// Returns the cell, its target and the direction to it (an index into
-    /// [`DIRS`]).
-    pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<(u32, u32, usize)> {
+    /// [`DIRS`]), and which of the cell's neighbours hold a cell (bit d for
+    /// direction d) when all eight are sites (off the edges of a walled
+    /// lattice).
+    pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<Picked> {
         let c = self.tree.find(u)? as u32;
         let a = state.clusters.site_of(c);
         let (x, y) = state.lattice.xy(a);
@@ -706,9 +722,19 @@ impl RollWeights {
         let d = chosen.or(last)?;
         let target = state
             .lattice
-            .neighbour(a, d)
+            .neighbour_xy(a, x, y, d)
             .expect("an empty neighbour is a site of the lattice");
-        Some((c, target, d))
+        // Every neighbour is a site on the torus and off the edges; then
+        // the neighbours that are not empty hold cells.
+        let l = state.lattice.side() as i32;
+        let all_sites = state.lattice.boundary() == Boundary::Periodic
+            || (x > 0 && y > 0 && x < l - 1 && y < l - 1);
+        Some(Picked {
+            cell: c,
+            target,
+            dir: d,
+            occupied: all_sites.then_some(!empty),
+        })
     }
 
     /// The window of sites within reach + 1 of site `a` or of site `b`
@@ -889,12 +915,20 @@ impl RollWeights {
                 // Off every edge the coordinates are unwrapped: (x, y) lies
                 // in the window, whose low corner is the masks' origin.
                 let origin = 16 * part[2] + part[0];
+                // Every site of the part at most once: one bounds check for
+                // all of them.
+                let area = ((part[1] - part[0] + 1) * (part[3] - part[2] + 1)) as usize;
+                let rings = &mut rings[..area];
                 self.sites.for_each_in_range(on_lattice, |s, x, y| {
                     // SAFETY: `s` is a site of the window `fits_window`
                     // accepted.
                     let empty = unsafe { lanes.empty_fitted(state, s) };
                     let mask = masks[((16 * y + x - origin) & 255) as usize];
-                    let ring = &mut rings[n];
+                    debug_assert!(n < rings.len());
+                    // SAFETY: each of the part's `area` sites is met once,
+                    // and n counts some of those met before this one, so
+                    // n < area = rings.len().
+                    let ring = unsafe { rings.get_unchecked_mut(n) };
                     ring.site = s;
                     ring.empty = empty;
                     n += usize::from(u32::from(mask) & (Affected::NEAR | u32::from(empty)) != 0);
@@ -950,8 +984,11 @@ impl RollWeights {
         }
         let clusters = &state.clusters;
         let cells = clusters.site_cells();
-        let mut k = start;
         let mut last = (NONE, 0.0);
+        // Entries start.. of `changed`, one per ring at most: one bounds
+        // check for all of them.
+        let out = &mut changed[start..start + rings.len()];
+        let mut k = 0;
         for ring in rings {
             let c = cells[ring.site as usize];
             // 0 for a cluster that rolls by attempts, whose weights are then
@@ -960,10 +997,13 @@ impl RollWeights {
             let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), &mut last);
             let w = ring_weight(physics, f, ring.empty, &ring.acceptances);
             // Written always, kept when it changed: no branch.
-            changed[k] = (c as usize, w);
+            debug_assert!(k < out.len());
+            // SAFETY: k counts some of the rings before this one, so
+            // k < rings.len() = out.len().
+            unsafe { *out.get_unchecked_mut(k) = (c as usize, w) };
             k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
         }
-        k
+        start + k
     }
 
     /// Marks every cell of a rejection-free cluster within reach + 1 of site
@@ -1332,8 +1372,14 @@ mod tests {
             if !w.weighted::<Model, AllRolling>(&physics, state.clusters.size(id)) {
                 continue;
             }
-            let action =
-                crate::model::rules::perform_roll_to(&mut state, &physics, id, cell, to, dir);
+            let action = crate::model::rules::perform_roll_to(
+                &mut state,
+                &physics,
+                id,
+                cell,
+                (to, dir),
+                None,
+            );
             if !action.changed() {
                 continue;
             }
