@@ -502,6 +502,14 @@ pub struct RollWeights {
     /// Whether the policy is settled ([`Rolling::settled`]): before, no
     /// cluster rolls rejection-free and every weight is 0.
     settled: bool,
+    /// The last cluster whose factor the window pass asked for, and that
+    /// factor ([`RollWeights::factor_of`]), kept from window to window:
+    /// the windows of a compaction run are mostly one cluster's. A factor
+    /// changes only when its cluster's size or mode does, which
+    /// [`RollWeights::refile_cluster`] and [`RollWeights::settle`] are told
+    /// of (they forget it). Not state: a restored engine starts without it
+    /// and computes the same factors.
+    window_factor: (u32, f64),
 }
 
 impl RollWeights {
@@ -531,6 +539,7 @@ impl RollWeights {
             lanes: Lanes::detect(&state.lattice, own, zero, table_len),
             affected: Affected::new(state.params.neighbourhood, energy.reach() + 1).map(Arc::new),
             settled: false,
+            window_factor: (NONE, 0.0),
         };
         if settled {
             w.settle::<P, R>(state, physics);
@@ -545,6 +554,7 @@ impl RollWeights {
     pub fn settle<P: Physics, R: Rolling>(&mut self, state: &State, physics: &P) {
         debug_assert!(!self.settled, "the policy settles once");
         self.settled = true;
+        self.window_factor = (NONE, 0.0);
         self.tree = SumTree::new(0);
         self.dirty.clear();
         let tree = SumTree::from_fn(state.clusters.cells(), |c| {
@@ -835,6 +845,7 @@ impl RollWeights {
         // Grown in `weigh`, never cleared (no fill per window).
         let mut changed = std::mem::take(&mut self.batch);
         let mut rings = std::mem::take(&mut self.rings);
+        let mut last = self.window_factor;
         if rings.len() < RING_WINDOW {
             rings.resize(RING_WINDOW, Ring::default());
         }
@@ -846,7 +857,7 @@ impl RollWeights {
         let k = if area <= RING_WINDOW {
             // One part (every roll's window), without the loop's set-up.
             let n = self.read_rings(state, window, roll, &mut rings);
-            self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, 0)
+            self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, 0, &mut last)
         } else {
             let columns = (x_hi - x_lo + 1).min(RING_WINDOW as i32);
             let rows = (RING_WINDOW as i32 / columns).max(1);
@@ -860,12 +871,13 @@ impl RollWeights {
                         (y0 + rows - 1).min(y_hi),
                     ];
                     let n = self.read_rings(state, part, None, &mut rings);
-                    k = self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, k);
+                    k = self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, k, &mut last);
                 }
             }
             k
         };
         self.rings = rings;
+        self.window_factor = last;
         // The top of the tree once for the window, not once per weight.
         for &(c, w) in &changed[..k] {
             self.tree.set_below_top(c, w);
@@ -968,7 +980,7 @@ impl RollWeights {
     /// at each of `rings` (of a rejection-free cluster, from its ring; 0 for
     /// others) into `changed` from entry `start` on, in order; returns
     /// `start` plus the number of them that differ from the tree's, which
-    /// come first.
+    /// come first. `last`: the cache of [`Self::factor_of`].
     #[inline(always)]
     fn weigh<P: Physics, R: Rolling>(
         &self,
@@ -977,6 +989,7 @@ impl RollWeights {
         rings: &[Ring],
         changed: &mut Vec<(usize, f64)>,
         start: usize,
+        last: &mut (u32, f64),
     ) -> usize {
         // Grown, never cleared: every entry read is written first.
         if changed.len() < start + rings.len() {
@@ -984,7 +997,6 @@ impl RollWeights {
         }
         let clusters = &state.clusters;
         let cells = clusters.site_cells();
-        let mut last = (NONE, 0.0);
         // Entries start.. of `changed`, one per ring at most: one bounds
         // check for all of them.
         let out = &mut changed[start..start + rings.len()];
@@ -994,7 +1006,7 @@ impl RollWeights {
             // 0 for a cluster that rolls by attempts, whose weights are then
             // 0 * a finite non-negative number, +0.0, as they must be: no
             // branch.
-            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), &mut last);
+            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), last);
             let w = ring_weight(physics, f, ring.empty, &ring.acceptances);
             // Written always, kept when it changed: no branch.
             debug_assert!(k < out.len());
@@ -1085,6 +1097,7 @@ impl RollWeights {
     /// rejection-free when `weighted`, and marks all of them (its size or
     /// mode changed).
     pub fn refile_cluster(&mut self, state: &State, id: u32, weighted: bool) {
+        self.window_factor = (NONE, 0.0);
         for &c in state.clusters.members(id) {
             self.sites.set(state.clusters.site_of(c), weighted);
         }
