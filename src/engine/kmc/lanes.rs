@@ -4,7 +4,7 @@
 //! are read as three rows of four sites each (plain loads, shuffled into
 //! direction order), the eight table indices are made at once, and the
 //! acceptances are read by eight plain loads, the lanes of occupied
-//! neighbours then zeroed. Whether the processor has
+//! neighbours from the table's last entry, +0.0. Whether the processor has
 //! AVX2 is detected when the weights are built; without it, on other
 //! processors, and for sites on an edge (whose neighbours are not the site
 //! plus fixed steps), [`super::weights`] reads the ring one neighbour at a
@@ -37,16 +37,17 @@ pub(super) struct Lanes {
     zero: i32,
     side: i32,
     /// The table's length: with keys at most [`KEY_MAX`], every index
-    /// `zero + key(a) + own[d] - key(s)` lies below it (checked when the
-    /// path is made).
+    /// `zero + key(a) + own[d] - key(s)` lies below its last entry
+    /// (checked when the path is made), which is +0.0 and which the lanes
+    /// of occupied neighbours read.
     table_len: usize,
 }
 
 impl Lanes {
     /// The vector path for `lattice` and a table of `table_len` entries
-    /// indexed by `zero` and `own` (see [`Lanes::own`]), when this
-    /// processor has AVX2 and every key up to [`KEY_MAX`] gives an index
-    /// inside the table.
+    /// indexed by `zero` and `own` (see [`Lanes::own`]), the last one +0.0,
+    /// when this processor has AVX2 and every key up to [`KEY_MAX`] gives
+    /// an index inside the table, below its last entry.
     pub(super) fn detect(
         lattice: &Lattice,
         own: [i32; 8],
@@ -59,7 +60,8 @@ impl Lanes {
     }
 
     /// The vector path, without asking the processor (tests); `None` when
-    /// some pair of keys at most [`KEY_MAX`] would index outside the table.
+    /// some pair of keys at most [`KEY_MAX`] would index outside the table
+    /// or its last entry (the +0.0 of the occupied lanes).
     /// The keys read are clamped to [`KEY_MAX`] (the keys of a valid state
     /// are at most that, so nothing changes for them), so this check once
     /// is what keeps every table read of the path inside the table.
@@ -68,7 +70,7 @@ impl Lanes {
         let (low, high) = (own.iter().min()?, own.iter().max()?);
         let first = i64::from(zero) + i64::from(*low) - i64::from(KEY_MAX);
         let last = i64::from(zero) + i64::from(*high) + i64::from(KEY_MAX);
-        (first >= 0 && last < table_len as i64).then_some(Lanes {
+        (first >= 0 && last + 1 < table_len as i64).then_some(Lanes {
             own,
             zero,
             side,
@@ -329,16 +331,18 @@ unsafe fn read_acceptances(
     );
     // SAFETY (loads of eight i32 from an array of eight).
     let own = unsafe { _mm256_loadu_si256(lanes.own.as_ptr().cast()) };
-    let index = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(base), own), key);
-    let widen = |half: __m128i| _mm256_castsi256_pd(_mm256_cvtepi32_epi64(half));
-    let (low_empty, high_empty) = (
-        widen(_mm256_castsi256_si128(empty)),
-        widen(_mm256_extracti128_si256::<1>(empty)),
+    // An occupied neighbour's lane reads the table's last entry, +0.0 (all
+    // bits clear, what a masked gather gave): no masking after the loads,
+    // and one line of the table for all of them.
+    let nought = _mm256_set1_epi32((lanes.table_len - 1) as i32);
+    let index = _mm256_blendv_epi8(
+        nought,
+        _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(base), own), key),
+        empty,
     );
-    // Eight plain loads, every lane's (the index of an occupied
-    // neighbour's lane lies inside the table too: the keys are clamped),
-    // then the occupied lanes zeroed (+0.0, all bits clear), what two
-    // masked gathers gave. On AMD's Zen 3 a gather is a long microcoded
+    // Eight plain loads, every lane's (the index of an empty neighbour's
+    // lane lies inside the table: the keys are clamped), what two masked
+    // gathers gave. On AMD's Zen 3 a gather is a long microcoded
     // sequence that the processor issues one at a time: the plain loads
     // made a compaction run about 4 % faster there (same bits); on the
     // Intel machine of 2026-12-15 the two ways were even.
@@ -353,10 +357,6 @@ unsafe fn read_acceptances(
     let load = |j: usize| unsafe { *p.add(at[j] as usize) };
     let low = _mm256_setr_pd(load(0), load(1), load(2), load(3));
     let high = _mm256_setr_pd(load(4), load(5), load(6), load(7));
-    let (low, high) = (
-        _mm256_and_pd(low, low_empty),
-        _mm256_and_pd(high, high_empty),
-    );
     // SAFETY: two stores of four doubles into an array of eight.
     unsafe {
         _mm256_storeu_pd(out.as_mut_ptr(), low);
@@ -449,29 +449,30 @@ mod tests {
         let k = KEY_MAX as usize;
         // Indices run from zero + min(own) - KEY_MAX to zero + max(own) +
         // KEY_MAX.
-        assert!(made(KEY_MAX, [0; 8], 2 * k + 1).is_some());
-        assert!(made(KEY_MAX, [0; 8], 2 * k).is_none());
+        // KEY_MAX, and one entry past them for the +0.0 of occupied lanes.
+        assert!(made(KEY_MAX, [0; 8], 2 * k + 2).is_some());
+        assert!(made(KEY_MAX, [0; 8], 2 * k + 1).is_none());
         assert!(made(KEY_MAX - 1, [0; 8], 4 * k).is_none());
         let mut own = [0; 8];
         own[5] = 3;
-        assert!(made(KEY_MAX, own, 2 * k + 1).is_none());
-        assert!(made(KEY_MAX, own, 2 * k + 4).is_some());
+        assert!(made(KEY_MAX, own, 2 * k + 2).is_none());
+        assert!(made(KEY_MAX, own, 2 * k + 5).is_some());
         own[2] = -1;
-        assert!(made(KEY_MAX, own, 2 * k + 4).is_none());
+        assert!(made(KEY_MAX, own, 2 * k + 5).is_none());
         // And a table shorter than the one the path was made for is not
         // read.
         let state = corner_cell();
-        let lanes = Lanes::new(&state.lattice, [0; 8], KEY_MAX, 2 * k + 1).expect("bounds hold");
+        let lanes = Lanes::new(&state.lattice, [0; 8], KEY_MAX, 2 * k + 2).expect("bounds hold");
         if Lanes::available() {
             assert!(
                 lanes
-                    .ring_into(&state, &vec![1.0; 2 * k + 1], 40, 4, 4, &mut [0.0; 8])
+                    .ring_into(&state, &vec![1.0; 2 * k + 2], 40, 4, 4, &mut [0.0; 8])
                     .is_some()
             );
         }
         assert!(
             lanes
-                .ring_into(&state, &vec![1.0; 2 * k], 40, 4, 4, &mut [0.0; 8])
+                .ring_into(&state, &vec![1.0; 2 * k + 1], 40, 4, 4, &mut [0.0; 8])
                 .is_none()
         );
     }

@@ -161,7 +161,9 @@ impl Rolling for AllRolling {
 /// ([`KEY_STRIDES`]): d_k runs one past its class size on either side, so
 /// the key of the cell's site minus the key of any neighbour plus the key of
 /// the cell's own contribution is an index, and a weight reads it from the
-/// two sites' keys and the direction without unpacking counts.
+/// two sites' keys and the direction without unpacking counts. One more
+/// entry at the end, +0.0, is what the vector path reads for an occupied
+/// neighbour.
 #[derive(Clone, Debug)]
 struct AcceptanceTable {
     /// Index of d = 0.
@@ -181,6 +183,8 @@ impl AcceptanceTable {
                 }
             }
         }
+        // The entry the vector path's occupied lanes read (`super::lanes`).
+        values.push(0.0);
         AcceptanceTable { zero, values }
     }
 
@@ -320,6 +324,46 @@ impl TileBits {
             for &(x0, x1) in &xs {
                 if y0 <= y1 && x0 <= x1 {
                     self.for_each_in_range([x0, x1, y0, y1], &mut f);
+                }
+            }
+        }
+    }
+
+    /// [`TileBits::for_each_in_range`] of a window at most 16 sites wide
+    /// and high, calling `f(site, index)` with the site's index in the
+    /// window, 16 (row) + column from its low corner, instead of its
+    /// coordinates: per site a few additions, no multiplication.
+    #[inline(always)]
+    fn for_each_in_window(&self, [x0, x1, y0, y1]: [usize; 4], mut f: impl FnMut(u32, usize)) {
+        debug_assert!(x0 <= x1 && x1 < self.side && y0 <= y1 && y1 < self.side);
+        debug_assert!(x1 - x0 < 16 && y1 - y0 < 16);
+        // Row r of a tile starts r L sites after its first.
+        let rows: [usize; 8] = std::array::from_fn(|r| r * self.side);
+        let corner = 16 * y0 + x0;
+        for ty in y0 / 8..=y1 / 8 {
+            let r0 = y0.max(ty * 8) - ty * 8;
+            let r1 = y1.min(ty * 8 + 7) - ty * 8;
+            let row_bits = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
+            for tx in x0 / 8..=x1 / 8 {
+                let c0 = x0.max(tx * 8) - tx * 8;
+                let c1 = x1.min(tx * 8 + 7) - tx * 8;
+                let columns = ((0xFFu64 << c0) & (0xFFu64 >> (7 - c1))) * 0x0101_0101_0101_0101;
+                let mut bits = self.words[ty * self.tiles_per_row + tx] & row_bits & columns;
+                // The tile's first site, and its index in the window (the
+                // tile may start before the window: wrapping arithmetic,
+                // the sites' own indices lie in 0..256).
+                let first = ty * 8 * self.side + tx * 8;
+                let first_index = (16 * ty * 8 + tx * 8).wrapping_sub(corner);
+                while bits != 0 {
+                    let b = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    // Bit b is row b / 8, column b % 8: 16 (b / 8) + b % 8
+                    // = b + 8 (b / 8) in the window.
+                    let (r, c) = (b / 8, b % 8);
+                    f(
+                        (first + rows[r] + c) as u32,
+                        first_index.wrapping_add(b + (b & 56)),
+                    );
                 }
             }
         }
@@ -924,18 +968,17 @@ impl RollWeights {
             // may change ([`Affected`]), each kept or not by its mask of
             // empty neighbours, without a branch; then their acceptances.
             (Some(lanes), Some(masks)) => {
-                // Off every edge the coordinates are unwrapped: (x, y) lies
-                // in the window, whose low corner is the masks' origin.
-                let origin = 16 * part[2] + part[0];
+                // Off every edge the coordinates are unwrapped: the part is
+                // the window, whose low corner is the masks' origin.
                 // Every site of the part at most once: one bounds check for
                 // all of them.
                 let area = ((part[1] - part[0] + 1) * (part[3] - part[2] + 1)) as usize;
                 let rings = &mut rings[..area];
-                self.sites.for_each_in_range(on_lattice, |s, x, y| {
+                self.sites.for_each_in_window(on_lattice, |s, index| {
                     // SAFETY: `s` is a site of the window `fits_window`
                     // accepted.
                     let empty = unsafe { lanes.empty_fitted(state, s) };
-                    let mask = masks[((16 * y + x - origin) & 255) as usize];
+                    let mask = masks[index & 255];
                     debug_assert!(n < rings.len());
                     // SAFETY: each of the part's `area` sites is met once,
                     // and n counts some of those met before this one, so
@@ -1302,6 +1345,8 @@ mod tests {
                 "{:?}",
                 state.params.neighbourhood
             );
+            // The entry of occupied lanes: +0.0, all bits clear.
+            assert_eq!(w.table.values.last().map(|v| v.to_bits()), Some(0));
         });
     }
 
