@@ -573,6 +573,20 @@ impl Clusters {
         } else {
             let row = lattice.moore_row(target);
             let (dirs, n) = NEW_AFTER_STEP[dir];
+            // Most rolls touch no other cluster: first a test of all five
+            // entries without a branch on the data (the entries past n, the
+            // direction 0, name a site that is new too or next to the old
+            // one, which holds no other cluster either), then, rarely, the
+            // parts in order.
+            let last = self.cell_cluster.len() - 1;
+            let foreign = dirs.iter().fold(false, |any, &d| {
+                let nb = row[usize::from(d)];
+                let c = self.site_cell.get(nb as usize).copied().unwrap_or(NONE);
+                any | ((c != NONE) & (self.cell_cluster[(c as usize).min(last)] != id))
+            });
+            if !foreign {
+                return self.merge_parts(id, parts);
+            }
             for &d in &dirs[..usize::from(n)] {
                 let nb = row[usize::from(d)];
                 if nb == NO_SITE {
