@@ -554,7 +554,17 @@ pub struct RollWeights {
     /// of (they forget it). Not state: a restored engine starts without it
     /// and computes the same factors.
     window_factor: (u32, f64),
+    /// [`RollWeights::factor`] of the sizes below [`FACTOR_SIZES`], once
+    /// settled (empty before): a factor computed afresh is a chain of
+    /// tests that the processor mispredicts, the windows of consecutive
+    /// events being mostly of different clusters. Not state: a restored
+    /// engine builds it again.
+    factors: Vec<f64>,
 }
+
+/// The sizes whose factor [`RollWeights`] keeps in a table (32 KiB);
+/// larger clusters' factors are computed when asked for.
+const FACTOR_SIZES: usize = 4096;
 
 impl RollWeights {
     /// The weights of every cell of `state` under `R`, `settled` or not.
@@ -584,6 +594,7 @@ impl RollWeights {
             affected: Affected::new(state.params.neighbourhood, energy.reach() + 1).map(Arc::new),
             settled: false,
             window_factor: (NONE, 0.0),
+            factors: Vec::new(),
         };
         if settled {
             w.settle::<P, R>(state, physics);
@@ -599,6 +610,10 @@ impl RollWeights {
         debug_assert!(!self.settled, "the policy settles once");
         self.settled = true;
         self.window_factor = (NONE, 0.0);
+        let sizes = FACTOR_SIZES.min(state.clusters.cells() + 1);
+        self.factors = (0..sizes)
+            .map(|n| self.factor::<P, R>(physics, n).unwrap_or(0.0))
+            .collect();
         self.tree = SumTree::new(0);
         self.dirty.clear();
         let tree = SumTree::from_fn(state.clusters.cells(), |c| {
@@ -650,8 +665,12 @@ impl RollWeights {
         last: &mut (u32, f64),
     ) -> f64 {
         if last.0 != id {
-            let f = self.factor::<P, R>(physics, clusters.size(id));
-            *last = (id, f.unwrap_or(0.0));
+            let n = clusters.size(id);
+            let f = match self.factors.get(n) {
+                Some(&f) => f,
+                None => self.factor::<P, R>(physics, n).unwrap_or(0.0),
+            };
+            *last = (id, f);
         }
         last.1
     }
