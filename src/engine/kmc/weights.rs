@@ -340,31 +340,44 @@ impl TileBits {
         // Row r of a tile starts r L sites after its first.
         let rows: [usize; 8] = std::array::from_fn(|r| r * self.side);
         let corner = 16 * y0 + x0;
+        self.tiles_in([x0, x1, y0, y1], |ty, tx, mut bits| {
+            // The tile's first site, and its index in the window (the tile
+            // may start before the window: wrapping arithmetic, the sites'
+            // own indices lie in 0..256).
+            let first = ty * 8 * self.side + tx * 8;
+            let first_index = (16 * ty * 8 + tx * 8).wrapping_sub(corner);
+            while bits != 0 {
+                let b = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                // Bit b is row b / 8, column b % 8: 16 (b / 8) + b % 8 =
+                // b + 8 (b / 8) in the window.
+                let (r, c) = (b / 8, b % 8);
+                f(
+                    (first + rows[r] + c) as u32,
+                    first_index.wrapping_add(b + (b & 56)),
+                );
+            }
+        });
+    }
+
+    /// Calls `f(ty, tx, bits)` for each tile of a window that lies on the
+    /// lattice, in rows of tiles, with the tile's bits inside the window.
+    #[inline(always)]
+    fn tiles_in(&self, [x0, x1, y0, y1]: [usize; 4], mut f: impl FnMut(usize, usize, u64)) {
         for ty in y0 / 8..=y1 / 8 {
+            // Rows of this tile inside y0..=y1, as a mask of whole bytes.
             let r0 = y0.max(ty * 8) - ty * 8;
             let r1 = y1.min(ty * 8 + 7) - ty * 8;
-            let row_bits = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
+            let rows = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
             for tx in x0 / 8..=x1 / 8 {
                 let c0 = x0.max(tx * 8) - tx * 8;
                 let c1 = x1.min(tx * 8 + 7) - tx * 8;
                 let columns = ((0xFFu64 << c0) & (0xFFu64 >> (7 - c1))) * 0x0101_0101_0101_0101;
-                let mut bits = self.words[ty * self.tiles_per_row + tx] & row_bits & columns;
-                // The tile's first site, and its index in the window (the
-                // tile may start before the window: wrapping arithmetic,
-                // the sites' own indices lie in 0..256).
-                let first = ty * 8 * self.side + tx * 8;
-                let first_index = (16 * ty * 8 + tx * 8).wrapping_sub(corner);
-                while bits != 0 {
-                    let b = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    // Bit b is row b / 8, column b % 8: 16 (b / 8) + b % 8
-                    // = b + 8 (b / 8) in the window.
-                    let (r, c) = (b / 8, b % 8);
-                    f(
-                        (first + rows[r] + c) as u32,
-                        first_index.wrapping_add(b + (b & 56)),
-                    );
-                }
+                f(
+                    ty,
+                    tx,
+                    self.words[ty * self.tiles_per_row + tx] & rows & columns,
+                );
             }
         }
     }
@@ -375,24 +388,14 @@ impl TileBits {
     #[inline(always)]
     fn for_each_in_range(&self, [x0, x1, y0, y1]: [usize; 4], mut f: impl FnMut(u32, i32, i32)) {
         debug_assert!(x0 <= x1 && x1 < self.side && y0 <= y1 && y1 < self.side);
-        for ty in y0 / 8..=y1 / 8 {
-            // Rows of this tile inside y0..=y1, as a mask of whole bytes.
-            let r0 = y0.max(ty * 8) - ty * 8;
-            let r1 = y1.min(ty * 8 + 7) - ty * 8;
-            let rows = (u64::MAX << (8 * r0)) & (u64::MAX >> (8 * (7 - r1)));
-            for tx in x0 / 8..=x1 / 8 {
-                let c0 = x0.max(tx * 8) - tx * 8;
-                let c1 = x1.min(tx * 8 + 7) - tx * 8;
-                let columns = ((0xFFu64 << c0) & (0xFFu64 >> (7 - c1))) * 0x0101_0101_0101_0101;
-                let mut bits = self.words[ty * self.tiles_per_row + tx] & rows & columns;
-                while bits != 0 {
-                    let b = bits.trailing_zeros() as usize;
-                    let (y, x) = (ty * 8 + b / 8, tx * 8 + b % 8);
-                    f((y * self.side + x) as u32, x as i32, y as i32);
-                    bits &= bits - 1;
-                }
+        self.tiles_in([x0, x1, y0, y1], |ty, tx, mut bits| {
+            while bits != 0 {
+                let b = bits.trailing_zeros() as usize;
+                let (y, x) = (ty * 8 + b / 8, tx * 8 + b % 8);
+                f((y * self.side + x) as u32, x as i32, y as i32);
+                bits &= bits - 1;
             }
-        }
+        });
     }
 }
 
