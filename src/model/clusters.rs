@@ -573,27 +573,26 @@ impl Clusters {
         } else {
             let row = lattice.moore_row(target);
             let (dirs, n) = NEW_AFTER_STEP[dir];
-            // Most rolls touch no other cluster: first a test of all five
-            // entries without a branch on the data (the entries past n, the
-            // direction 0, name a site that is new too or next to the old
-            // one, which holds no other cluster either), then, rarely, the
-            // parts in order.
+            // Which entries hold a cell of another cluster, all five tested
+            // without a branch on the data (most rolls touch none). The
+            // entries past n, the direction 0, name a site that is new too
+            // (one of the first n again) or next to the old one, which holds
+            // no other cluster (M4): their bits are dropped.
             let last = self.cell_cluster.len() - 1;
-            let foreign = dirs.iter().fold(false, |any, &d| {
-                let nb = row[usize::from(d)];
-                let c = self.site_cell.get(nb as usize).copied().unwrap_or(NONE);
-                any | ((c != NONE) & (self.cell_cluster[(c as usize).min(last)] != id))
+            let mut foreign = dirs.iter().enumerate().fold(0u8, |bits, (i, &d)| {
+                let c = (self.site_cell.get(row[usize::from(d)] as usize))
+                    .copied()
+                    .unwrap_or(NONE);
+                let other = (c != NONE) & (self.cell_cluster[(c as usize).min(last)] != id);
+                bits | (u8::from(other) << i)
             });
-            if !foreign {
-                return self.merge_parts(id, parts);
-            }
-            for &d in &dirs[..usize::from(n)] {
-                let nb = row[usize::from(d)];
-                if nb == NO_SITE {
-                    continue;
-                }
-                let other = self.cluster_at(nb);
-                if other != NONE && other != id && !parts.contains(&other) {
+            foreign &= (1u8 << n) - 1;
+            // Then, rarely, their clusters in the order of the entries.
+            while foreign != 0 {
+                let i = foreign.trailing_zeros() as usize;
+                foreign &= foreign - 1;
+                let other = self.cluster_at(row[usize::from(dirs[i])]);
+                if !parts.contains(&other) {
                     parts.push(other);
                 }
             }
