@@ -944,6 +944,21 @@ mod tests {
         brute_components(lattice, &moved).iter().all(|&c| c == 0)
     }
 
+    /// A 9 x 9 lattice, walled or periodic, and the sites of `cells`, in
+    /// order, each once.
+    fn small_lattice(cells: &[(i32, i32)], walls: bool) -> (Lattice, Vec<u32>) {
+        let boundary = if walls {
+            Boundary::Walls
+        } else {
+            Boundary::Periodic
+        };
+        let lattice = Lattice::new(9, boundary);
+        let mut sites: Vec<u32> = cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
+        sites.sort();
+        sites.dedup();
+        (lattice, sites)
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(400))]
         /// The veto against a brute-force component count on random shapes.
@@ -954,11 +969,7 @@ mod tests {
             dir in 0usize..8,
             walls in any::<bool>(),
         ) {
-            let boundary = if walls { Boundary::Walls } else { Boundary::Periodic };
-            let lattice = Lattice::new(9, boundary);
-            let mut sites: Vec<u32> = seed_cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
-            sites.sort();
-            sites.dedup();
+            let (lattice, sites) = small_lattice(&seed_cells, walls);
             // Keep the component of the first cell so it is one cluster.
             let labels = brute_components(&lattice, &sites);
             let cluster: Vec<u32> = sites.iter().zip(&labels).filter(|(_, l)| **l == labels[0]).map(|(s, _)| *s).collect();
@@ -982,11 +993,7 @@ mod tests {
             dir in 0usize..8,
             walls in any::<bool>(),
         ) {
-            let boundary = if walls { Boundary::Walls } else { Boundary::Periodic };
-            let lattice = Lattice::new(9, boundary);
-            let mut sites: Vec<u32> = cells.iter().map(|&(x, y)| lattice.site(x, y)).collect();
-            sites.sort();
-            sites.dedup();
+            let (lattice, sites) = small_lattice(&cells, walls);
             // Clusters::new makes the Moore components clusters (M4).
             let mut c = Clusters::new(&lattice, &sites);
             let cell = (pick % sites.len()) as u32;
