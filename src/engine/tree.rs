@@ -21,8 +21,9 @@
 //! recomputes each touched block and inner node once;
 //! [`SumTree::set_below_top`] stops below the top four levels, which
 //! [`SumTree::close_top`] then recomputes once for several weights (15
-//! nodes); a pick descends from the root, O(log(n / 8)), then scans one
-//! block.
+//! nodes); a pick descends from the root three levels at a time, each
+//! step a scan of eight nodes without a branch on the data, O(log(n / 8)),
+//! then scans one block.
 
 /// The entries of one block.
 const BLOCK: usize = 8;
@@ -223,25 +224,38 @@ impl SumTree {
     /// sum(w[..i]) <= u < sum(w[..=i]), following the tree's own sums. A
     /// `u` at or past the total (rounding) gives the last item of positive
     /// weight. `None` when every weight is 0.
+    ///
+    /// Three levels at a time: the binary descent's test at each level is
+    /// a coin flip at the upper levels, which the processor mispredicts
+    /// about every other level; a step over the eight nodes three levels
+    /// down counts the prefix sums at most `u` without a branch (1.03x in a
+    /// compaction run, 21 pairs). It subtracts the sums above `u` in
+    /// another order than the binary descent did, so the two can differ
+    /// only where `u` lies within rounding of a boundary between items.
     pub fn find(&self, mut u: f64) -> Option<usize> {
         if self.total().is_nan() || self.total() <= 0.0 {
             return None;
         }
         let nodes = &self.nodes[..2 * self.leaves];
+        // Three levels at a time (the first step takes what is left over:
+        // one or two), each without a branch on the data.
+        let depth = self.leaves.trailing_zeros();
         let mut n = 1;
-        while n < self.leaves {
-            // SAFETY: n < leaves, so both children lie below 2 leaves, the
-            // length of `nodes`.
-            let (left, right) =
-                unsafe { (*nodes.get_unchecked(2 * n), *nodes.get_unchecked(2 * n + 1)) };
-            // u - 0.0 is u, bit for bit, so subtracting `left` or 0.0 is the
-            // same as subtracting only when going right. (The compiler makes
-            // a branch of this, a coin flip at the upper levels; a form it
-            // cannot, `left` times 0 or 1, was measured no faster in a
-            // compaction run: 0.98x over 31 pairs.)
-            let right_side = !(u < left || right <= 0.0);
-            u -= if right_side { left } else { 0.0 };
-            n = 2 * n + usize::from(right_side);
+        let mut levels = depth % 3;
+        if levels == 0 {
+            levels = 3.min(depth);
+        }
+        let mut left = depth;
+        while left > 0 {
+            let (j, below) = match levels {
+                1 => descend::<2>(nodes, n, u),
+                2 => descend::<4>(nodes, n, u),
+                _ => descend::<8>(nodes, n, u),
+            };
+            u -= below;
+            n = (n << levels) + j;
+            left -= levels;
+            levels = 3;
         }
         let b = n - self.leaves;
         Some(b * BLOCK + choose(&self.blocks[b].0, u))
@@ -274,6 +288,40 @@ fn read_each(block: &[f64; BLOCK]) -> [f64; BLOCK] {
     // SAFETY: every `&block[t]` is a valid, aligned, initialised f64 of a
     // live borrow; a volatile read of it is an ordinary read.
     std::array::from_fn(|t| unsafe { std::ptr::read_volatile(&block[t]) })
+}
+
+/// One step of [`SumTree::find`] from node `n`, over its `W` descendants
+/// `log2 W` levels down (nodes `W n..W n + W`, next to each other): the
+/// one at cumulative weight `u` (the last whose prefix sum is at most `u`,
+/// counted without a branch per entry), and that prefix sum. The prefix
+/// sums are the tree's own nodes between the levels, plus at most two
+/// additions, so they do not decrease. A descendant of weight 0 (`u` at
+/// or past the node's sum, by rounding) gives way to the last one of
+/// positive weight.
+#[inline(always)]
+fn descend<const W: usize>(nodes: &[f64], n: usize, u: f64) -> (usize, f64) {
+    let g: &[f64; W] = nodes[W * n..W * n + W].try_into().expect("W entries");
+    let mut prefix = [0.0; 8];
+    match W {
+        2 => prefix[1] = g[0],
+        4 => {
+            let p2 = nodes[2 * n];
+            prefix[1..4].copy_from_slice(&[g[0], p2, p2 + g[2]]);
+        }
+        _ => {
+            let (p2, p4) = (nodes[4 * n], nodes[2 * n]);
+            let p6 = p4 + nodes[4 * n + 2];
+            prefix[1..8].copy_from_slice(&[g[0], p2, p2 + g[2], p4, p4 + g[4], p6, p6 + g[6]]);
+        }
+    }
+    let mut j = prefix[1..W]
+        .iter()
+        .map(|&p| usize::from(p <= u))
+        .sum::<usize>();
+    if g[j] <= 0.0 {
+        j = (0..W).rev().find(|&c| g[c] > 0.0).unwrap_or(j);
+    }
+    (j, prefix[j])
 }
 
 /// The entry of a block at cumulative weight `u`: the last entry c whose
@@ -359,6 +407,25 @@ mod tests {
         assert!(p > 1e-6, "chi-square {chi2}, p = {p}");
     }
 
+    /// The binary descent that `find` replaced (subtracting the left
+    /// sum only when going right, a level at a time).
+    fn binary_find(t: &SumTree, mut u: f64) -> Option<usize> {
+        (t.total() > 0.0).then(|| {
+            let mut n = 1;
+            while n < t.leaves {
+                let (left, right) = (t.nodes[2 * n], t.nodes[2 * n + 1]);
+                if u < left || right <= 0.0 {
+                    n *= 2;
+                } else {
+                    u -= left;
+                    n = 2 * n + 1;
+                }
+            }
+            let b = n - t.leaves;
+            b * BLOCK + choose(&t.blocks[b].0, u)
+        })
+    }
+
     proptest! {
         /// Incremental updates, one by one, in batches, or below the top
         /// with the top closed later, give the same bits as a tree built
@@ -406,31 +473,39 @@ mod tests {
             prop_assert_eq!(&t.nodes, &fresh.nodes);
         }
 
-        /// The descent without branches picks what the descent with them
-        /// did (subtracting the left sum only when going right), for every
-        /// u, zero weights and u at or past the total included.
+        /// With weights whose every sum is exact (small integers), the
+        /// descent three levels at a time picks what the binary one did,
+        /// for every u: zero weights, u on a boundary and u at or past the
+        /// total included.
         #[test]
-        fn the_branch_free_descent_is_the_branching_one(
-            w in proptest::collection::vec(prop_oneof![Just(0.0), 0.0f64..10.0], 1..300),
+        fn the_three_level_descent_is_the_binary_one(
+            w in proptest::collection::vec(0u32..6, 1..3000),
+            v in 0.0f64..1.1,
+            on_boundary in any::<bool>(),
+        ) {
+            let w: Vec<f64> = w.into_iter().map(f64::from).collect();
+            let t = SumTree::from_weights(&w);
+            let u = if on_boundary { (v * t.total()).floor() } else { v * t.total() };
+            prop_assert_eq!(t.find(u), binary_find(&t, u));
+        }
+
+        /// With any weights the two descents differ at most where u lies
+        /// within rounding of the boundary between the items they pick
+        /// (they subtract the sums above in another order).
+        #[test]
+        fn the_three_level_descent_is_the_binary_one_up_to_rounding(
+            w in proptest::collection::vec(prop_oneof![Just(0.0), 0.0f64..10.0], 1..3000),
             v in 0.0f64..1.1,
         ) {
             let t = SumTree::from_weights(&w);
-            let mut u = v * t.total();
-            let expected = (t.total() > 0.0).then(|| {
-                let mut n = 1;
-                while n < t.leaves {
-                    let (left, right) = (t.nodes[2 * n], t.nodes[2 * n + 1]);
-                    if u < left || right <= 0.0 {
-                        n *= 2;
-                    } else {
-                        u -= left;
-                        n = 2 * n + 1;
-                    }
-                }
-                let b = n - t.leaves;
-                b * BLOCK + choose(&t.blocks[b].0, u)
-            });
-            prop_assert_eq!(t.find(v * t.total()), expected);
+            let u = v * t.total();
+            let (new, old) = (t.find(u), binary_find(&t, u));
+            if new != old {
+                let (i, j) = (new.unwrap(), old.unwrap());
+                let boundary: f64 = w[..i.max(j)].iter().sum();
+                prop_assert!((u - boundary).abs() <= 1e-12 * t.total(),
+                    "items {} and {} at u = {}, boundary {}", i, j, u, boundary);
+            }
         }
 
         /// A pick lands on an item of positive weight whose interval (by a
