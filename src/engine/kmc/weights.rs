@@ -770,32 +770,49 @@ impl RollWeights {
     /// direction d) when all eight are sites (off the edges of a walled
     /// lattice).
     pub fn pick(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<Picked> {
+        if self.lanes.is_some() {
+            // SAFETY: a `Lanes` exists only where the processor has AVX2.
+            unsafe { self.pick_avx2(state, u, rng) }
+        } else {
+            self.pick_in(state, u, rng)
+        }
+    }
+
+    /// [`Self::pick`] compiled for AVX2, so that the vector ring is inlined
+    /// into it; only called where the processor has it.
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,popcnt"))]
+    unsafe fn pick_avx2(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<Picked> {
+        self.pick_in(state, u, rng)
+    }
+
+    /// The body of [`Self::pick`].
+    #[inline(always)]
+    fn pick_in(&self, state: &State, u: f64, rng: &mut SimRng) -> Option<Picked> {
         let c = self.tree.find(u)? as u32;
         let a = state.clusters.site_of(c);
         let (x, y) = state.lattice.xy(a);
         let mut acceptances = [0.0; 8];
         let empty = self.ring(state, a, x, y, &mut acceptances);
-        let sum = lanes::sum(&acceptances);
-        let mut v = rng.random::<f64>() * sum;
-        // The empty neighbours in direction order, each taking v below its
-        // acceptance; rounding can leave v just past the last acceptance:
+        // The running sums of the acceptances in direction order (the last
+        // is `lanes::sum`, bit for bit): the target is the first direction
+        // whose running sum exceeds v, the number of running sums at most
+        // v, counted without a branch (which target it is, is a draw the
+        // processor cannot predict). An occupied neighbour adds +0.0 and
+        // is passed over. Rounding can leave v at or past the last sum:
         // the last target with a positive acceptance takes it.
-        let (mut chosen, mut last) = (None, None);
-        let mut targets = empty;
-        while targets != 0 {
-            let d = targets.trailing_zeros() as usize;
-            targets &= targets - 1;
-            let acc = acceptances[d];
-            if acc > 0.0 {
-                last = Some(d);
-            }
-            if v < acc {
-                chosen = Some(d);
-                break;
-            }
-            v -= acc;
+        let mut running = [0.0; 8];
+        let mut sum = 0.0;
+        for (r, &acc) in running.iter_mut().zip(&acceptances) {
+            sum += acc;
+            *r = sum;
         }
-        let d = chosen.or(last)?;
+        let v = rng.random::<f64>() * sum;
+        let mut d = running.iter().map(|&r| usize::from(r <= v)).sum::<usize>();
+        if d == 8 || acceptances[d] <= 0.0 {
+            d = (0..8)
+                .rev()
+                .find(|&e| empty & (1 << e) != 0 && acceptances[e] > 0.0)?;
+        }
         let target = state
             .lattice
             .neighbour_xy(a, x, y, d)
