@@ -937,9 +937,22 @@ impl RollWeights {
         // in one of them.
         let [x_lo, x_hi, y_lo, y_hi] = window;
         let area = ((x_hi - x_lo + 1) * (y_hi - y_lo + 1)) as usize;
-        let k = if area <= RING_WINDOW {
-            // One part (every roll's window), without the loop's set-up.
-            let n = self.read_rings(state, window, roll, &mut rings);
+        let table = &self.table.values;
+        // A roll's window off the edges (most events): the masks, and the
+        // vector ring of each site with no test per site.
+        let fitted_roll = roll.and_then(|dir| {
+            let masks = &self.affected.as_ref()?.masks[dir];
+            let lanes = self
+                .lanes
+                .filter(|lanes| lanes.fits_window(state, table, window))?;
+            Some((lanes, masks))
+        });
+        let k = if let Some((lanes, masks)) = fitted_roll {
+            let n = self.kept_sites(state, window, lanes, masks, &mut rings);
+            self.weigh_kept::<P, R>(state, physics, lanes, &rings[..n], &mut changed, &mut last)
+        } else if area <= RING_WINDOW {
+            // One part, without the loop's set-up.
+            let n = self.read_rings(state, window, &mut rings);
             self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, 0, &mut last)
         } else {
             let columns = (x_hi - x_lo + 1).min(RING_WINDOW as i32);
@@ -953,7 +966,7 @@ impl RollWeights {
                         y0,
                         (y0 + rows - 1).min(y_hi),
                     ];
-                    let n = self.read_rings(state, part, None, &mut rings);
+                    let n = self.read_rings(state, part, &mut rings);
                     k = self.weigh::<P, R>(state, physics, &rings[..n], &mut changed, k, &mut last);
                 }
             }
@@ -971,84 +984,72 @@ impl RollWeights {
         self.batch = changed;
     }
 
-    /// The first pass of [`Self::update_window`], over a part of it of at
-    /// most `rings.len()` sites: the rings of its marked sites into `rings`
-    /// (of those a roll in direction `roll` may change, for a roll's
-    /// window); returns how many.
-    ///
-    /// Two passes, so that the weights, the costly part (dependent loads
-    /// and table reads), have no branch on the data between them and the
-    /// processor can overlap several cells: the rings first, as the tile
-    /// bits are walked, then the weights and the comparison with the tree
-    /// ([`Self::weigh`]). A part off every edge (the common case) reads each
-    /// ring by the vector path with no test per cell, so that the table
-    /// reads of several cells are in flight at once, ahead of the sums; any
-    /// other part tests each cell ([`Self::ring`]).
+    /// The first pass of a roll's window off the edges in
+    /// [`Self::update_window`]: the marked sites of the cells whose weight
+    /// the roll may change (by `masks`, [`Affected`]), each kept or not by
+    /// its mask of empty neighbours without a branch, into `rings` (site
+    /// and mask of empty neighbours; not the acceptances, which
+    /// [`Self::weigh_kept`] reads); returns how many.
     #[inline(always)]
-    fn read_rings(
+    fn kept_sites(
         &self,
         state: &State,
-        part: [i32; 4],
-        roll: Option<usize>,
+        window: [i32; 4],
+        lanes: Lanes,
+        masks: &[u16; 256],
         rings: &mut [Ring],
     ) -> usize {
+        // Off every edge the coordinates are unwrapped: the window's low
+        // corner is the masks' origin. Every site of the window at most
+        // once: one bounds check for all of them.
+        let area = ((window[1] - window[0] + 1) * (window[3] - window[2] + 1)) as usize;
+        let rings = &mut rings[..area];
+        let mut n = 0;
+        self.sites
+            .for_each_in_window(window.map(|v| v as usize), |s, index| {
+                // SAFETY: `s` is a site of the window `fits_window`
+                // accepted.
+                let empty = unsafe { lanes.empty_fitted(state, s) };
+                let mask = masks[index & 255];
+                debug_assert!(n < rings.len());
+                // SAFETY: each of the window's `area` sites is met once,
+                // and n counts some of those met before this one, so
+                // n < area = rings.len().
+                let ring = unsafe { rings.get_unchecked_mut(n) };
+                ring.site = s;
+                ring.empty = empty;
+                n += usize::from(u32::from(mask) & (Affected::NEAR | u32::from(empty)) != 0);
+            });
+        n
+    }
+
+    /// The first pass of [`Self::update_window`] for any other window, over
+    /// a part of it of at most `rings.len()` sites: the rings of all its
+    /// marked sites into `rings`; returns how many. A part off every edge
+    /// reads each ring by the vector path with no test per cell; any other
+    /// part tests each cell ([`Self::ring`]).
+    #[inline(always)]
+    fn read_rings(&self, state: &State, part: [i32; 4], rings: &mut [Ring]) -> usize {
         let periodic = state.lattice.boundary() == Boundary::Periodic;
         let table = &self.table.values;
         let mut n = 0;
-        let affected = roll.and_then(|dir| Some(&self.affected.as_ref()?.masks[dir]));
-        // A window off the edges lies on the lattice (its corners fit).
-        let on_lattice = part.map(|v| v as usize);
-        match (
-            self.lanes
-                .filter(|lanes| lanes.fits_window(state, table, part)),
-            affected,
-        ) {
-            // The window of a roll: only the cells whose weight the roll
-            // may change ([`Affected`]), each kept or not by its mask of
-            // empty neighbours, without a branch; then their acceptances.
-            (Some(lanes), Some(masks)) => {
-                // Off every edge the coordinates are unwrapped: the part is
-                // the window, whose low corner is the masks' origin.
-                // Every site of the part at most once: one bounds check for
-                // all of them.
-                let area = ((part[1] - part[0] + 1) * (part[3] - part[2] + 1)) as usize;
-                let rings = &mut rings[..area];
-                self.sites.for_each_in_window(on_lattice, |s, index| {
-                    // SAFETY: `s` is a site of the window `fits_window`
-                    // accepted.
-                    let empty = unsafe { lanes.empty_fitted(state, s) };
-                    let mask = masks[index & 255];
-                    debug_assert!(n < rings.len());
-                    // SAFETY: each of the part's `area` sites is met once,
-                    // and n counts some of those met before this one, so
-                    // n < area = rings.len().
-                    let ring = unsafe { rings.get_unchecked_mut(n) };
+        match self
+            .lanes
+            .filter(|lanes| lanes.fits_window(state, table, part))
+        {
+            // A window off the edges lies on the lattice (its corners fit).
+            Some(lanes) => self
+                .sites
+                .for_each_in_range(part.map(|v| v as usize), |s, _, _| {
+                    let ring = &mut rings[n];
                     ring.site = s;
-                    ring.empty = empty;
-                    n += usize::from(u32::from(mask) & (Affected::NEAR | u32::from(empty)) != 0);
-                });
-                for ring in &mut rings[..n] {
-                    // SAFETY: as above, with this table.
-                    unsafe {
-                        lanes.acceptances_fitted(
-                            state,
-                            table,
-                            ring.site,
-                            ring.empty,
-                            &mut ring.acceptances,
-                        )
-                    };
-                }
-            }
-            (Some(lanes), None) => self.sites.for_each_in_range(on_lattice, |s, _, _| {
-                let ring = &mut rings[n];
-                ring.site = s;
-                // SAFETY: `s` is a site of the window `fits_window`
-                // accepted, with this table.
-                ring.empty = unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) };
-                n += 1;
-            }),
-            (None, _) => self.sites.for_each_in(part, periodic, |s, x, y| {
+                    // SAFETY: `s` is a site of the window `fits_window`
+                    // accepted, with this table.
+                    ring.empty =
+                        unsafe { lanes.ring_fitted(state, table, s, &mut ring.acceptances) };
+                    n += 1;
+                }),
+            None => self.sites.for_each_in(part, periodic, |s, x, y| {
                 let ring = &mut rings[n];
                 ring.site = s;
                 ring.empty = self.ring(state, s, x, y, &mut ring.acceptances);
@@ -1098,6 +1099,54 @@ impl RollWeights {
             k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
         }
         start + k
+    }
+
+    /// [`Self::weigh`] of the sites [`Self::kept_sites`] kept, reading each
+    /// one's acceptances as it weighs it, into `changed` from its start;
+    /// returns how many differ from the tree's. Each site's acceptances
+    /// are summed where they are read, not stored in its ring for a pass
+    /// of their own: that pass, and the 64 bytes per site written and read
+    /// back, made the whole compaction run 10% slower (measured: 1.10x in
+    /// cpu time, 21 pairs; which part of it the memory traffic was is not
+    /// known).
+    #[inline(always)]
+    fn weigh_kept<P: Physics, R: Rolling>(
+        &self,
+        state: &State,
+        physics: &P,
+        lanes: Lanes,
+        kept: &[Ring],
+        changed: &mut Vec<(usize, f64)>,
+        last: &mut (u32, f64),
+    ) -> usize {
+        // Grown, never cleared: every entry read is written first.
+        if changed.len() < kept.len() {
+            changed.resize(kept.len(), (0, 0.0));
+        }
+        let table = &self.table.values;
+        let clusters = &state.clusters;
+        let cells = clusters.site_cells();
+        // One entry per kept site at most: one bounds check for all.
+        let out = &mut changed[..kept.len()];
+        let mut k = 0;
+        for ring in kept {
+            let mut acceptances = [0.0; 8];
+            // SAFETY: a site of the window `fits_window` accepted with
+            // this table (`kept_sites`).
+            unsafe {
+                lanes.acceptances_fitted(state, table, ring.site, ring.empty, &mut acceptances)
+            };
+            let c = cells[ring.site as usize];
+            // 0 for a cluster that rolls by attempts: see `weigh`.
+            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), last);
+            let w = ring_weight(physics, f, ring.empty, &acceptances);
+            debug_assert!(k < out.len());
+            // SAFETY: k counts some of the sites before this one, so
+            // k < kept.len() = out.len().
+            unsafe { *out.get_unchecked_mut(k) = (c as usize, w) };
+            k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
+        }
+        k
     }
 
     /// Marks every cell of a rejection-free cluster within reach + 1 of site
