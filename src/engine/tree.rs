@@ -19,8 +19,8 @@
 //!
 //! Costs: setting one weight O(log(n / 8)); [`SumTree::set_many`]
 //! recomputes each touched block and inner node once;
-//! [`SumTree::set_below_top`] stops below the top four levels, which
-//! [`SumTree::close_top`] then recomputes once for several weights (15
+//! [`SumTree::set_below_top`] stops below the top five levels, which
+//! [`SumTree::close_top`] then recomputes once for several weights (31
 //! nodes); a pick descends from the root three levels at a time, each
 //! step a scan of eight nodes without a branch on the data, O(log(n / 8)),
 //! then scans one block.
@@ -28,9 +28,13 @@
 /// The entries of one block.
 const BLOCK: usize = 8;
 
-/// The nodes `1..TOP` (the top four levels) are what
-/// [`SumTree::set_below_top`] leaves to [`SumTree::close_top`].
-const TOP: usize = 16;
+/// The nodes `1..TOP` (the top five levels) are what
+/// [`SumTree::set_below_top`] leaves to [`SumTree::close_top`]. Against the
+/// top four (16): 1.01x to 1.025x in a compaction run (probably: the paths of a
+/// window's ~8 weights meet less often below the nodes left to the close,
+/// whose adds do not wait on each other), the early phase unchanged; the
+/// top six (64): 0.97x.
+const TOP: usize = 32;
 
 /// Eight weights on one cache line.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
