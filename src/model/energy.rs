@@ -217,7 +217,10 @@ impl EnergyField {
         let (l, first) = (l as usize, ((y - far) * l + x - far) as usize);
         let region = &mut self.keys[first..first + (SHIFT_ROWS - 1) * l + SHIFT_COLS];
         let base = region.as_mut_ptr();
-        // A copy, which the rows (behind a raw pointer) cannot alias.
+        // A copy, which the rows (behind a raw pointer) cannot alias: read
+        // in place, even through a function of two reference arguments,
+        // the pattern made a compaction run take a third more time
+        // (measured, 21 pairs each).
         let shift = self.shifts[dir];
         for (r, pattern) in shift.iter().enumerate() {
             // SAFETY: r < SHIFT_ROWS, so the row's SHIFT_COLS keys from
