@@ -109,7 +109,9 @@ fn assert_same_tree(a: &Path, b: &Path) {
     }
 }
 
-/// An ensemble whose replicas take a fraction of a second each.
+/// An ensemble whose replicas take about half a second each (at 1dad1a7;
+/// at t_max = 1.5e5 they took 0.03 s, and a signal meant for the second
+/// replica could find it finished).
 const SLOW: [&str; 10] = [
     "--set",
     "L=80",
@@ -118,9 +120,9 @@ const SLOW: [&str; 10] = [
     "--set",
     "beta=0.02",
     "--t-max",
-    "150000",
+    "10000000",
     "--samples",
-    "lin:5000",
+    "lin:500000",
 ];
 
 #[test]
@@ -150,7 +152,7 @@ fn an_interrupted_ensemble_keeps_its_replicas_and_resumes_to_the_same_bytes() {
     );
 
     let err = ok(&["ensemble", "-q", "--resume", s(&cut), "--threads", "2"]);
-    assert!(err.contains("4 replicas to t = 150000"), "{err}");
+    assert!(err.contains("4 replicas to t = 10000000"), "{err}");
     assert!(!cut.join("replicas/replica-0001/checkpoint.ckpt").exists());
     ok(&[&args[..], &["--out", s(&whole), "--threads", "2"]].concat());
     assert_same_tree(&cut, &whole);
@@ -508,10 +510,14 @@ fn the_slurm_script_is_written_without_running_a_task() {
 fn an_interrupted_scan_continues_from_its_checkpoints_and_tasks_are_locked() {
     let dir = scratch("scan-sigterm");
     let spec = dir.join("spec.toml");
+    // Long enough (about 0.5 s a replica at 1dad1a7) that the second
+    // replica of task 0 is still running when the signal comes: at
+    // t_max = 1e5 a replica took 0.03 s, and the signal sometimes found
+    // task 0 finished.
     std::fs::write(
         &spec,
-        "replicas = 2\nreplicas_per_task = 2\nsamples = \"lin:5000\"\n[params]\nL = 80\n\
-         n0 = 800\nt_max = 100000\n[axes]\nbeta = [0.02, 0.03]\n",
+        "replicas = 2\nreplicas_per_task = 2\nsamples = \"lin:500000\"\n[params]\nL = 80\n\
+         n0 = 800\nt_max = 10000000\n[axes]\nbeta = [0.02, 0.03]\n",
     )
     .unwrap();
     let (cut, whole) = (dir.join("cut"), dir.join("whole"));
