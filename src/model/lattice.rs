@@ -159,9 +159,10 @@ impl Lattice {
         self.interior_xy(x, y)
     }
 
-    /// [`Lattice::interior`] of the site at (`x`, `y`).
+    /// Whether the site at (`x`, `y`) is off every edge (see
+    /// [`Lattice::interior`]).
     #[inline]
-    fn interior_xy(&self, x: i32, y: i32) -> bool {
+    pub fn interior_xy(&self, x: i32, y: i32) -> bool {
         let l = self.l as i32;
         x > 0 && y > 0 && x < l - 1 && y < l - 1
     }

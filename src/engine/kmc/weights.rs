@@ -819,9 +819,8 @@ impl RollWeights {
             .expect("an empty neighbour is a site of the lattice");
         // Every neighbour is a site on the torus and off the edges; then
         // the neighbours that are not empty hold cells.
-        let l = state.lattice.side() as i32;
-        let all_sites = state.lattice.boundary() == Boundary::Periodic
-            || (x > 0 && y > 0 && x < l - 1 && y < l - 1);
+        let all_sites =
+            state.lattice.boundary() == Boundary::Periodic || state.lattice.interior_xy(x, y);
         Some(Picked {
             cell: c,
             target,
@@ -1079,26 +1078,54 @@ impl RollWeights {
             changed.resize(start + rings.len(), (0, 0.0));
         }
         let clusters = &state.clusters;
-        let cells = clusters.site_cells();
         // Entries start.. of `changed`, one per ring at most: one bounds
         // check for all of them.
         let out = &mut changed[start..start + rings.len()];
         let mut k = 0;
         for ring in rings {
-            let c = cells[ring.site as usize];
-            // 0 for a cluster that rolls by attempts, whose weights are then
-            // 0 * a finite non-negative number, +0.0, as they must be: no
-            // branch.
-            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), last);
-            let w = ring_weight(physics, f, ring.empty, &ring.acceptances);
-            // Written always, kept when it changed: no branch.
-            debug_assert!(k < out.len());
-            // SAFETY: k counts some of the rings before this one, so
-            // k < rings.len() = out.len().
-            unsafe { *out.get_unchecked_mut(k) = (c as usize, w) };
-            k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
+            self.weigh_site::<P, R>(
+                physics,
+                clusters,
+                ring.site,
+                ring.empty,
+                &ring.acceptances,
+                out,
+                &mut k,
+                last,
+            );
         }
         start + k
+    }
+
+    /// The weight of the cell at `site` (of a rejection-free cluster, from
+    /// its ring; 0 for others) into `out[*k]`, and `*k` one more when it
+    /// differs from the tree's: one site of [`Self::weigh`] and
+    /// [`Self::weigh_kept`].
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn weigh_site<P: Physics, R: Rolling>(
+        &self,
+        physics: &P,
+        clusters: &Clusters,
+        site: u32,
+        empty: u8,
+        acceptances: &[f64; 8],
+        out: &mut [(usize, f64)],
+        k: &mut usize,
+        last: &mut (u32, f64),
+    ) {
+        let c = clusters.site_cells()[site as usize];
+        // 0 for a cluster that rolls by attempts, whose weights are then
+        // 0 * a finite non-negative number, +0.0, as they must be: no
+        // branch.
+        let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), last);
+        let w = ring_weight(physics, f, empty, acceptances);
+        // Written always, kept when it changed: no branch.
+        debug_assert!(*k < out.len());
+        // SAFETY: the callers' k counts some of their sites before this
+        // one, one entry of `out` each, so k < out.len().
+        unsafe { *out.get_unchecked_mut(*k) = (c as usize, w) };
+        *k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
     }
 
     /// [`Self::weigh`] of the sites [`Self::kept_sites`] kept, reading each
@@ -1125,7 +1152,6 @@ impl RollWeights {
         }
         let table = &self.table.values;
         let clusters = &state.clusters;
-        let cells = clusters.site_cells();
         // One entry per kept site at most: one bounds check for all.
         let out = &mut changed[..kept.len()];
         let mut k = 0;
@@ -1136,15 +1162,16 @@ impl RollWeights {
             unsafe {
                 lanes.acceptances_fitted(state, table, ring.site, ring.empty, &mut acceptances)
             };
-            let c = cells[ring.site as usize];
-            // 0 for a cluster that rolls by attempts: see `weigh`.
-            let f = self.factor_of::<P, R>(physics, clusters, clusters.cluster_of(c), last);
-            let w = ring_weight(physics, f, ring.empty, &acceptances);
-            debug_assert!(k < out.len());
-            // SAFETY: k counts some of the sites before this one, so
-            // k < kept.len() = out.len().
-            unsafe { *out.get_unchecked_mut(k) = (c as usize, w) };
-            k += usize::from(w.to_bits() != self.tree.get(c as usize).to_bits());
+            self.weigh_site::<P, R>(
+                physics,
+                clusters,
+                ring.site,
+                ring.empty,
+                &acceptances,
+                out,
+                &mut k,
+                last,
+            );
         }
         k
     }
